@@ -1,0 +1,146 @@
+r"""The steady vertical-channel problem as an immutable, validated parameter set.
+
+Dimensionless variables (walls at :math:`Y = 0` and :math:`Y = 1`, gravity along
+the channel):
+
+==================  ==========  ===================================================
+public name         paper       meaning
+==================  ==========  ===================================================
+``gamma``           γ           grain-grain inelasticity :math:`b(1-\epsilon^2)`
+``delta``           δ           grain diameter over channel width, d/h
+``free_space``      ΔH          empty width if all grains were packed, Δh/h
+``wall_restitution`` e_w        grain-wall coefficient of restitution
+``t, q, r, a``      t, q, r, a  order-one constants of [4]-[6], [12]
+==================  ==========  ===================================================
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass, fields
+
+from .errors import InputError
+
+
+def _real(name: str, value, allowed: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        try:
+            value = float(value)  # numpy scalars, numeric strings from a CLI
+        except (TypeError, ValueError):
+            raise InputError(name, f"a real number in {allowed}", value) from None
+    value = float(value)
+    if not math.isfinite(value):
+        raise InputError(name, f"a finite real number in {allowed}", value)
+    return value
+
+
+@dataclass(frozen=True, kw_only=True)
+class ChannelProblem:
+    r"""Fully developed flow between two identical rough walls (paper §2).
+
+    The thermal velocity obeys the Sturm-Liouville problem ([11], [14])
+
+    .. math::
+
+        V'' + \frac{t}{r\delta^2}\left[\frac{t}{q}\Big(\frac{\Sigma_0 - Y}{P_0}\Big)^2
+              - \frac{\gamma}{t}\right] V = 0, \qquad
+        V = \pm\frac{2r\delta}{a(1-e_w^2)}\,V' \ \text{at}\ Y = 0, 1,
+
+    with :math:`\Sigma_0 = 1/2`, normalised by [16]
+    :math:`P_0 = (3t/\Delta H)\int_0^1 V^2\,dY`.
+
+    Parameters
+    ----------
+    gamma : float
+        Inelasticity γ ≥ 0 (0: elastic grains).
+    delta : float
+        Grain diameter over channel width, 0 < δ < 1.
+    free_space : float
+        Free-space parameter ΔH = Δh/h, 0 < ΔH < 1.
+    wall_restitution : float
+        Grain-wall restitution e_w in [0, 1]; 1 is an adiabatic wall, allowed
+        only with γ > 0 (otherwise nothing removes the heat and no steady state exists).
+    t, q, r, a : float
+        Positive constants of the pressure, viscosity, conductivity and wall loss.
+
+    Raises
+    ------
+    InputError
+        With the parameter's name and allowed range.
+    """
+
+    gamma: float
+    delta: float
+    free_space: float
+    wall_restitution: float
+    t: float = 1.0
+    q: float = 1.0
+    r: float = 1.0
+    a: float = 1.0
+
+    def __post_init__(self):
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
+        g = _real("gamma", self.gamma, "[0, inf)")
+        if g < 0:
+            raise InputError("gamma", "in [0, inf)", self.gamma)
+        d = _real("delta", self.delta, "(0, 1)")
+        if not 0 < d < 1:
+            raise InputError("delta", "in (0, 1)", self.delta)
+        dh = _real("free_space", self.free_space, "(0, 1)")
+        if not 0 < dh < 1:
+            raise InputError("free_space", "in (0, 1)", self.free_space)
+        ew = _real("wall_restitution", self.wall_restitution, "[0, 1]")
+        if not 0 <= ew <= 1:
+            raise InputError("wall_restitution", "in [0, 1]", self.wall_restitution)
+        for name in ("t", "q", "r", "a"):
+            v = _real(name, getattr(self, name), "(0, inf)")
+            if v <= 0:
+                raise InputError(name, "in (0, inf)", getattr(self, name))
+            set_(name, v)
+        if g == 0 and ew == 1:
+            raise InputError(
+                "wall_restitution",
+                "in [0, 1) when gamma = 0",
+                self.wall_restitution,
+                "elastic grains between adiabatic walls have no energy sink: no steady state",
+            )
+        set_("gamma", g)
+        set_("delta", d)
+        set_("free_space", dh)
+        set_("wall_restitution", ew)
+        # Avoid the classic near-degenerate corner: wall_robin ~ 0 and beta ~ 0 make P0
+        # overflow; such a channel has no meaningful steady state in double precision.
+        if self.beta == 0 and self.wall_robin < 1e-12:
+            raise InputError(
+                "wall_restitution", "at most 1 - 1e-12 when gamma = 0", self.wall_restitution,
+                "the wall removes too little energy for a representable steady state",
+            )
+
+    # ---- derived dimensionless groups -------------------------------------------------
+    @property
+    def beta(self) -> float:
+        r"""Dissipation coefficient :math:`\beta = \gamma/(r\delta^2)` of the eigenproblem."""
+        return self.gamma / (self.r * self.delta**2)
+
+    @property
+    def wall_robin(self) -> float:
+        r"""Robin coefficient :math:`1/\alpha = a(1-e_w^2)/(2r\delta)` of [14] (0: adiabatic wall)."""
+        return self.a * (1.0 - self.wall_restitution**2) / (2.0 * self.r * self.delta)
+
+    @property
+    def damping_length(self) -> float:
+        r"""Damping length [18] :math:`\Lambda = \delta\sqrt{r/\gamma}` in units of h (inf if γ = 0)."""
+        return self.delta * math.sqrt(self.r / self.gamma) if self.gamma > 0 else math.inf
+
+    def pressure_from_eigenvalue(self, mu: float) -> float:
+        r""":math:`P_0 = t/(\delta\sqrt{q r \mu})` from the eigenvalue μ of
+        :math:`-V'' + \beta V = \mu\xi^2 V`."""
+        return self.t / (self.delta * math.sqrt(self.q * self.r * mu))
+
+    def eigenvalue_from_pressure(self, pressure: float) -> float:
+        r"""Inverse of :meth:`pressure_from_eigenvalue`: :math:`\mu = t^2/(q r\delta^2 P_0^2)`."""
+        return self.t**2 / (self.q * self.r * self.delta**2 * pressure**2)
+
+    def to_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}

@@ -1,0 +1,329 @@
+r"""Steady channel solution: profiles, derived quantities and validity diagnostics.
+
+From the principal mode φ(ξ) of a solver (ξ = 1/2 − Y) the channel solution is
+
+.. math::
+
+    P_0 = \frac{t}{\delta\sqrt{qr\mu_1}},\qquad
+    V = A\phi,\quad A^2 = \frac{P_0\,\Delta H}{6t\int_0^{1/2}\phi^2 d\xi}\ \ \text{([16])},\qquad
+    U(Y) = \frac{t}{q\delta P_0}\int_0^Y (\tfrac12 - Y')V\,dY'\ \ \text{([17])},
+
+gap :math:`S = s/h = t\delta V^2/P_0` and :math:`s/d = tV^2/P_0`.
+
+Integrals use the quintic Hermite interpolant of φ built from φ, φ' and
+φ'' = (β − μξ²)φ at the solver's nodes (scipy ``BPoly.from_derivatives``), which
+is sixth-order accurate like the default integrator.
+
+The mean flow velocity (dimensionless discharge per unit width) equals the
+shear heating: :math:`\int_0^1 U\,dY = \int_0^1\Sigma\,U'\,dY`. The energy budget
+
+.. math::
+
+    \underbrace{\int_0^1 \frac{t}{q\delta P_0}\Sigma^2 V\,dY}_{\text{shear heating}}
+    = \underbrace{\int_0^1 \frac{\gamma P_0}{t\delta}V\,dY}_{\text{collisional dissipation}}
+    + \underbrace{2\,\frac{r\delta P_0}{t}\,\kappa_w V_0}_{\text{wall losses}}
+
+(units of :math:`\rho (gh)^{3/2}` per unit wall area) is reported with every solution.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.interpolate import BPoly
+from scipy.optimize import brentq
+
+from .errors import InputError, SolverError
+from .problem import ChannelProblem
+from .steady import DEFAULT_METHOD, METHODS
+from .steady.mode import PrincipalMode
+
+#: Scalar outputs: name -> (description, units)
+SCALARS = {
+    "pressure": ("wall pressure P0 = p/(rho g h)", "1"),
+    "eigenvalue": ("principal eigenvalue mu1 of -V'' + beta V = mu xi^2 V", "1"),
+    "wall_thermal_velocity": ("V at the walls, vbar/sqrt(g h)", "1"),
+    "center_thermal_velocity": ("V on the centreline", "1"),
+    "max_thermal_velocity": ("maximum of V", "1"),
+    "max_thermal_velocity_position": ("distance from the wall of the maximum of V (units of h)", "1"),
+    "center_flow_velocity": ("U on the centreline, u/sqrt(g h)", "1"),
+    "mean_flow_velocity": ("mean of U over the channel (discharge / (rho h sqrt(g h)))", "1"),
+    "wall_gap": ("S = s/h at the walls", "1"),
+    "center_gap": ("S = s/h on the centreline", "1"),
+    "max_gap_over_diameter": ("maximum of s/d (model needs s << d)", "1"),
+    "shear_band_thickness": ("distance from a wall where U first reaches 99% of its centreline value (units of h)", "1"),
+    "shear_band_thickness_grains": ("shear-band thickness in grain diameters", "1"),
+    "plug_fraction": ("fraction of the width where V < plug_threshold * max V", "1"),
+    "damping_length": ("damping length Lambda = delta sqrt(r/gamma) (units of h; null if gamma = 0)", "1"),
+    "wall_stress_ratio": ("wall shear stress over wall pressure, Sigma0/P0", "1"),
+    "gradient_length_grains": ("shortest length over which V or U change by their maximum, in grain diameters", "1"),
+    "shear_heating": ("integrated shear heating, units rho (g h)^(3/2)", "1"),
+    "collisional_dissipation": ("integrated collisional dissipation, units rho (g h)^(3/2)", "1"),
+    "wall_loss": ("energy absorbed by both walls, units rho (g h)^(3/2)", "1"),
+    "eigenvalue_error": ("estimated relative error of the eigenvalue (null if the method gives none)", "1"),
+}
+PROFILES = {
+    "y": "position across the channel, y/h",
+    "thermal_velocity": "V = vbar/sqrt(g h)",
+    "flow_velocity": "U = u/sqrt(g h)",
+    "gap": "S = s/h",
+    "gap_over_diameter": "s/d",
+}
+
+
+def _hermite(x, f, df, d2f):
+    return BPoly.from_derivatives(x, np.column_stack([f, df, d2f]))
+
+
+@dataclass(frozen=True, eq=False)
+class ChannelSolution:
+    r"""Steady solution of a :class:`~grainflow.problem.ChannelProblem` on the full channel.
+
+    Profiles are on the output grid ``y`` (0 ≤ Y ≤ 1); scalars are listed in
+    :data:`SCALARS`; ``warnings`` lists violated model assumptions (empty if none).
+    Use :meth:`evaluate` for profiles at other points.
+    """
+
+    problem: ChannelProblem
+    mode: PrincipalMode
+    y: np.ndarray
+    thermal_velocity: np.ndarray
+    flow_velocity: np.ndarray
+    gap: np.ndarray
+    gap_over_diameter: np.ndarray
+    scalars: dict
+    warnings: tuple
+    plug_threshold: float
+    _interp: dict = field(repr=False)
+
+    def __getattr__(self, name):
+        scalars = self.__dict__.get("scalars", {})
+        if name in scalars:
+            return scalars[name]
+        raise AttributeError(name)
+
+    @property
+    def method(self) -> str:
+        return self.mode.method
+
+    @property
+    def plug_interval(self):
+        """(Y_start, Y_end) of the central plug, or None."""
+        f = self.scalars["plug_fraction"]
+        return None if f == 0 else (0.5 - f / 2, 0.5 + f / 2)
+
+    def evaluate(self, y):
+        """Profiles V, U, S at arbitrary points ``y`` in [0, 1] (quintic Hermite interpolation)."""
+        y = np.asarray(y, dtype=float)
+        if np.any((y < 0) | (y > 1)) or not np.all(np.isfinite(y)):
+            raise InputError("y", "in [0, 1]", y)
+        xi = np.abs(0.5 - y)
+        amp, cu, gw = self._interp["amp"], self._interp["cu"], self._interp["g_wall"]
+        v = amp * self._interp["phi"](xi)
+        u = cu * amp * (gw - self._interp["g"](xi))
+        p = self.scalars["pressure"]
+        return {"y": y, "thermal_velocity": v, "flow_velocity": u, "gap": self.problem.t * self.problem.delta * v * v / p}
+
+    def to_dict(self) -> dict:
+        """Parameters, scalars, warnings and profiles as plain JSON-ready Python objects."""
+
+        def clean(x):
+            x = float(x)
+            return x if math.isfinite(x) else None
+
+        out = {"parameters": self.problem.to_dict(), "method": self.method}
+        out.update({k: clean(v) for k, v in self.scalars.items()})
+        out["plug_interval"] = self.plug_interval
+        out["warnings"] = list(self.warnings)
+        for name in PROFILES:
+            out[name] = [float(v) for v in getattr(self, name)]
+        return out
+
+    def to_json(self, **kw) -> str:
+        return json.dumps(self.to_dict(), allow_nan=False, **kw)
+
+    def to_csv(self, path) -> None:
+        """Profiles as CSV columns, with the scalars as leading ``# name = value`` lines."""
+        with open(path, "w", newline="") as fh:
+            for k, v in self.scalars.items():
+                fh.write(f"# {k} = {v!r}\n")
+            w = csv.writer(fh)
+            w.writerow(list(PROFILES))
+            for row in zip(*(getattr(self, n) for n in PROFILES)):
+                w.writerow([repr(float(v)) for v in row])
+
+    def summary(self) -> str:
+        """Readable multi-line summary."""
+        p = self.problem
+        lines = [
+            f"grainflow steady channel: gamma={p.gamma:g} delta={p.delta:g} free_space={p.free_space:g} "
+            f"wall_restitution={p.wall_restitution:g} (t={p.t:g} q={p.q:g} r={p.r:g} a={p.a:g}); method {self.method}",
+        ]
+        for k in SCALARS:
+            v = self.scalars[k]
+            lines.append(f"  {k:32s} {v:.10g}   {SCALARS[k][0]}")
+        lines += [f"  WARNING: {w}" for w in self.warnings] or ["  all model assumptions hold (s << d, binary collisions, continuum)"]
+        return "\n".join(lines)
+
+
+def solve_steady(problem: ChannelProblem, *, method: str = DEFAULT_METHOD, n_points: int = 201,
+                 plug_threshold: float = 0.01, **options) -> ChannelSolution:
+    """Solve the steady symmetric channel.
+
+    Parameters
+    ----------
+    problem : ChannelProblem
+    method : str
+        A key of :data:`grainflow.steady.METHODS`.
+    n_points : int
+        Points of the uniform output grid on [0, 1] (≥ 3, odd keeps the centreline on the grid).
+    plug_threshold : float
+        The plug is where V < plug_threshold · max V (granular temperature below
+        plug_threshold² of its maximum): there grains are in lasting contact
+        and the binary-collision hypothesis fails.
+    **options
+        Passed to the method (e.g. ``steps_per_phase``).
+
+    Raises
+    ------
+    InputError
+        Bad numerics arguments.
+    SolverError
+        The method could not vouch for a solution (its message says why).
+    """
+    if method not in METHODS:
+        raise InputError("method", "one of " + ", ".join(METHODS), method)
+    if isinstance(n_points, bool) or not isinstance(n_points, (int, np.integer)) or n_points < 3:
+        raise InputError("n_points", "an integer >= 3", n_points)
+    if not (isinstance(plug_threshold, (int, float)) and 0 < plug_threshold < 1):
+        raise InputError("plug_threshold", "in (0, 1)", plug_threshold)
+    y = np.linspace(0.0, 1.0, int(n_points))
+    mode = METHODS[method](problem.beta, problem.wall_robin, extra_xi=np.abs(0.5 - y), **options)
+    if not mode.success:
+        raise SolverError(f"method {method!r}: {mode.message}")
+    return _build(problem, mode, y, plug_threshold)
+
+
+def _build(problem: ChannelProblem, mode: PrincipalMode, y, plug_threshold) -> ChannelSolution:
+    t, q, r, dlt = problem.t, problem.q, problem.r, problem.delta
+    beta, kw, mu = problem.beta, problem.wall_robin, mode.eigenvalue
+    xi, phi, dphi = mode.xi, mode.phi, mode.dphi
+    d2phi = (beta - mu * xi * xi) * phi
+    p0 = problem.pressure_from_eigenvalue(mu)
+    phi_i = _hermite(xi, phi, dphi, d2phi)
+    norm = float(_hermite(xi, phi * phi, 2 * phi * dphi, 2 * dphi**2 + 2 * phi * d2phi).integrate(0, 0.5))
+    g_i = _hermite(xi, xi * phi, phi + xi * dphi, 2 * dphi + xi * d2phi).antiderivative()
+    m2 = float(_hermite(xi, xi**2 * phi, 2 * xi * phi + xi**2 * dphi, 2 * phi + 4 * xi * dphi + xi**2 * d2phi).integrate(0, 0.5))
+    m0 = float(phi_i.integrate(0, 0.5))
+    amp = math.sqrt(p0 * problem.free_space / (6.0 * t * norm))
+    cu = t / (q * dlt * p0)
+    g_wall = float(g_i(0.5))
+
+    # profiles on the output grid (output points are solver nodes)
+    xo = np.abs(0.5 - y)
+    v = amp * phi_i(xo)
+    u = cu * amp * (g_wall - g_i(xo))
+    u[[0, -1]] = 0.0  # no slip holds exactly: G(1/2) - G(1/2)
+    gap = t * dlt * v * v / p0
+
+    # maximum of V: a node, refined to the root of phi' in the neighbouring steps
+    k = int(np.argmax(phi))
+    xi_max = xi[k]
+    dphi_i = phi_i.derivative()
+    for lo, hi in ((k - 1, k), (k, k + 1)):
+        if 0 <= lo and hi < xi.size and dphi[lo] * dphi[hi] < 0:
+            xi_max = brentq(dphi_i, xi[lo], xi[hi], xtol=1e-15)
+    phi_max = float(phi_i(xi_max))
+    v_max = amp * phi_max
+    v0, vc = amp * phi[-1], amp * phi[0]
+    uc = cu * amp * g_wall
+
+    # shear band: U reaches 99% of U_c where G(xi) = 0.01 G(1/2)
+    xi_band = brentq(lambda s: g_i(s) - 0.01 * g_wall, 0.0, 0.5, xtol=1e-15)
+    band = 0.5 - xi_band
+
+    # plug: V < threshold * max V around the centre (phi increases outwards there)
+    level = plug_threshold * phi_max
+    plug = 0.0
+    if phi[0] < level:
+        plug = 2.0 * brentq(lambda s: phi_i(s) - level, 0.0, xi_max, xtol=1e-15)
+
+    # continuum check: shortest gradient length of V and U
+    dv_max = amp * np.max(np.abs(dphi))
+    du_max = cu * 0.5 * v0  # |dU/dY| = cu xi V is largest at the wall? not always: take the max
+    du_max = max(du_max, float(np.max(cu * xi * amp * phi)))
+    grad_len = min(v_max / dv_max if dv_max > 0 else math.inf, uc / du_max)
+
+    shear = 2.0 * cu * amp * m2
+    dissipation = 2.0 * problem.gamma * p0 / (t * dlt) * amp * m0
+    wall = 2.0 * (r * dlt * p0 / t) * kw * v0
+
+    scalars = {
+        "pressure": p0,
+        "eigenvalue": mu,
+        "wall_thermal_velocity": v0,
+        "center_thermal_velocity": vc,
+        "max_thermal_velocity": v_max,
+        "max_thermal_velocity_position": 0.5 - xi_max,
+        "center_flow_velocity": uc,
+        "mean_flow_velocity": shear,
+        "wall_gap": t * dlt * v0**2 / p0,
+        "center_gap": t * dlt * vc**2 / p0,
+        "max_gap_over_diameter": t * v_max**2 / p0,
+        "shear_band_thickness": band,
+        "shear_band_thickness_grains": band / dlt,
+        "plug_fraction": plug,
+        "damping_length": problem.damping_length,
+        "wall_stress_ratio": 0.5 / p0,
+        "gradient_length_grains": grad_len / dlt,
+        "shear_heating": shear,
+        "collisional_dissipation": dissipation,
+        "wall_loss": wall,
+        "eigenvalue_error": mode.eigenvalue_error,
+    }
+    warnings = []
+    if scalars["max_gap_over_diameter"] > 0.1:
+        warnings.append(
+            f"s/d reaches {scalars['max_gap_over_diameter']:.3g}: the model assumes s << d (dense, s/d < 0.1)"
+        )
+    if plug > 0:
+        warnings.append(
+            f"binary-collision hypothesis fails in the central plug {0.5 - plug / 2:.4g} < Y < {0.5 + plug / 2:.4g} "
+            f"(V < {plug_threshold:g} of its maximum); the shear bands remain semiquantitative"
+        )
+    if grad_len < dlt:
+        warnings.append(
+            f"continuum hypothesis: profiles change over {grad_len / dlt:.3g} grain diameters (< 1)"
+        )
+    interp = {"phi": phi_i, "g": g_i, "amp": amp, "cu": cu, "g_wall": g_wall}
+    return ChannelSolution(
+        problem=problem, mode=mode, y=y, thermal_velocity=v, flow_velocity=u, gap=gap,
+        gap_over_diameter=gap / dlt, scalars=scalars, warnings=tuple(warnings),
+        plug_threshold=plug_threshold, _interp=interp,
+    )
+
+
+def solve(*, gamma, delta, free_space, wall_restitution, t=1.0, q=1.0, r=1.0, a=1.0, **numerics) -> ChannelSolution:
+    """Solve the steady symmetric channel from the physical parameters.
+
+    Shorthand for ``solve_steady(ChannelProblem(...), **numerics)``; see
+    :class:`~grainflow.problem.ChannelProblem` for the parameters and
+    :func:`solve_steady` for the numerics (``method``, ``n_points``, ...).
+
+    Examples
+    --------
+    >>> import grainflow
+    >>> sol = grainflow.solve(gamma=0.01, delta=0.01, free_space=0.1, wall_restitution=0.66)
+    >>> round(sol.pressure, 6)
+    2.886614
+    """
+    problem = ChannelProblem(gamma=gamma, delta=delta, free_space=free_space, wall_restitution=wall_restitution,
+                             t=t, q=q, r=r, a=a)
+    return solve_steady(problem, **numerics)
+
+
+__all__ = ["ChannelSolution", "solve", "solve_steady", "SCALARS", "PROFILES", "SolverError"]

@@ -1,0 +1,215 @@
+r"""Exact solutions to any number of digits (mpmath): the test oracle.
+
+With :math:`x = (4\mu)^{1/4}\xi`, :math:`-\phi'' + \beta\phi = \mu\xi^2\phi` is Weber's
+equation :math:`w'' + (x^2/4 - A)w = 0`, :math:`A = \beta/(2\sqrt\mu)`, whose even
+solution is :math:`W(A, x) + W(A, -x)` (DLMF §12.14); for γ = 0 it is
+:math:`\sqrt\xi\,J_{-1/4}(\sqrt\mu\,\xi^2/2)`.
+
+``mpmath.pcfw`` evaluates W but takes seconds per value at the A of thin shear
+bands (A ≈ 250 needs ~700 digits). The same even solution is the entire power
+series :math:`\phi = \sum_k a_k\xi^{2k}`, :math:`a_0 = 1`,
+
+.. math:: (2k+2)(2k+1)\,a_{k+1} = \beta a_k - \mu a_{k-1},
+
+summed here at adaptive precision (the precision is raised until the
+cancellation between terms, measured, leaves the wanted digits). Its
+derivatives in μ and β follow from the differentiated recurrence, which gives
+
+* Newton's method for the eigenvalue condition :math:`\phi'(1/2) + \kappa_w\phi(1/2) = 0`;
+* the normalisation integral exactly, from the identity
+  :math:`\phi^2 = (\phi\,\partial_\beta\phi' - \partial_\beta\phi\,\phi')'`
+  (differentiate the ODE in β), so
+  :math:`\int_0^{1/2}\phi^2 = [\phi\,\partial_\beta\phi' - \partial_\beta\phi\,\phi']_{1/2}`;
+* the flow velocity from the termwise integral :math:`\int_0^\xi s\phi\,ds = \sum a_k\xi^{2k+2}/(2k+2)`.
+
+Tests check this series against ``mpmath.pcfw`` and against the Bessel form.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mpmath as mp
+import numpy as np
+
+from ..problem import ChannelProblem
+
+
+def _series(beta, mu, xs):
+    """Sum the series and its β, μ derivatives at the points xs (at the current precision).
+
+    Returns a dict of lists of mpf, and the decimal digits lost to cancellation
+    (largest term over the sum at the largest x).
+    """
+    beta, mu = mp.mpf(beta), mp.mpf(mu)
+    xs = [mp.mpf(x) for x in xs]
+    xmax = max(xs)
+    x2 = [x * x for x in xs]
+    n = len(xs)
+    out = {key: [mp.mpf(0)] * n for key in ("v", "dv", "f", "vb", "dvb", "vm", "dvm")}
+    a_prev, a = mp.mpf(0), mp.mpf(1)
+    b_prev, b = mp.mpf(0), mp.mpf(0)
+    c_prev, c = mp.mpf(0), mp.mpf(0)
+    pw = [mp.mpf(1)] * n  # x^(2k)
+    eps = mp.mpf(10) ** (-mp.mp.dps - 5)
+    biggest = mp.mpf(0)
+    growth_end = int(mp.sqrt(beta + mu) * xmax) + 5  # terms grow until (2k)^2 ~ (beta + mu) x^2
+    k, small = 0, 0
+    while True:
+        for i in range(n):
+            p = pw[i]
+            out["v"][i] += a * p
+            out["vb"][i] += b * p
+            out["vm"][i] += c * p
+            out["f"][i] += a * p * x2[i] / (2 * k + 2)
+            if k and xs[i] != 0:
+                q = 2 * k * p / xs[i]
+                out["dv"][i] += a * q
+                out["dvb"][i] += b * q
+                out["dvm"][i] += c * q
+        term = max(abs(a), abs(b), abs(c)) * xmax ** (2 * k)
+        biggest = max(biggest, term)
+        if k > growth_end and term < eps * biggest:
+            small += 1
+            if small >= 3:
+                break
+        else:
+            small = 0
+        den = (2 * k + 2) * (2 * k + 1)
+        a_new = (beta * a - mu * a_prev) / den
+        b_new = (a + beta * b - mu * b_prev) / den
+        c_new = (beta * c - mu * c_prev - a_prev) / den
+        a_prev, a, b_prev, b, c_prev, c = a, a_new, b, b_new, c, c_new
+        pw = [p * x2[i] for i, p in enumerate(pw)]
+        k += 1
+    i_max = xs.index(xmax)
+    scale = abs(out["dv"][i_max]) + abs(out["v"][i_max])
+    lost = float(mp.log10(biggest / scale)) if scale > 0 else float(mp.mp.dps)
+    return out, max(lost, 0.0)
+
+
+def _adaptive(beta, mu, xs, digits):
+    """:func:`_series` at a precision that leaves ``digits`` correct digits."""
+    dps = digits + 30
+    while True:
+        with mp.workdps(dps):
+            out, lost = _series(beta, mu, xs)
+        if dps >= lost + digits + 15:
+            return out, dps
+        dps = int(lost + digits + 30)
+
+
+@dataclass(frozen=True)
+class ExactSolution:
+    """Exact principal solution; numbers are mpmath mpf at ``precision`` digits."""
+
+    problem: ChannelProblem
+    eigenvalue: object
+    pressure: object
+    y: np.ndarray
+    thermal_velocity: list
+    flow_velocity: list
+    precision: int
+
+    def as_float(self):
+        """(P0, V, U) as floats and float arrays."""
+        return (
+            float(self.pressure),
+            np.array([float(v) for v in self.thermal_velocity]),
+            np.array([float(u) for u in self.flow_velocity]),
+        )
+
+
+def principal_eigenvalue(problem: ChannelProblem, mu_guess: float, digits: int = 20):
+    """Principal μ1 by Newton's method on the exact eigenvalue condition.
+
+    ``mu_guess`` must lie in the basin of μ1 (any double-precision solver's
+    answer does); the result is certified principal by checking that the exact
+    eigenfunction has no zero on a fine sampling.
+
+    Returns
+    -------
+    (mu, dps) : (mpf, int)
+    """
+    beta, kw = problem.beta, problem.wall_robin
+    mu = mp.mpf(mu_guess)
+    for _ in range(50):
+        out, dps = _adaptive(beta, mu, [0.5], digits + 10)
+        with mp.workdps(dps):
+            g = out["dv"][0] + kw * out["v"][0]
+            dg = out["dvm"][0] + kw * out["vm"][0]
+            step = g / dg
+            mu = mu - step
+            if abs(step) < abs(mu) * mp.mpf(10) ** (-digits - 3):
+                break
+    else:  # pragma: no cover - Newton from a good guess converges in a few steps
+        raise RuntimeError("Newton iteration on the exact eigenvalue condition did not converge")
+    xs = [mp.mpf(i) / 800 for i in range(1, 401)]
+    out, _ = _adaptive(beta, mu, xs, 10)
+    if any(v <= 0 for v in out["v"]):
+        raise RuntimeError("exact eigenfunction has a zero: the guess was not in the principal basin")
+    return mu, dps
+
+
+def exact_solution(problem: ChannelProblem, y, mu_guess: float, digits: int = 20) -> ExactSolution:
+    r"""Exact P0, V(Y) and U(Y) at the points ``y`` of [0, 1].
+
+    V is normalised by [16] and U follows [17] (see the module docstring).
+    """
+    mu, _ = principal_eigenvalue(problem, mu_guess, digits)
+    y = np.asarray(y, dtype=float)
+    key = lambda v: abs(mp.mpf(0.5) - mp.mpf(float(v)))  # noqa: E731
+    xs = sorted({key(v) for v in y} | {mp.mpf(0.5)})
+    out, dps = _adaptive(problem.beta, mu, xs, digits)
+    with mp.workdps(dps):
+        t, q, dlt = mp.mpf(problem.t), mp.mpf(problem.q), mp.mpf(problem.delta)
+        pressure = t / (dlt * mp.sqrt(q * mp.mpf(problem.r) * mu))
+        iw = xs.index(mp.mpf(0.5))
+        norm = out["v"][iw] * out["dvb"][iw] - out["vb"][iw] * out["dv"][iw]  # = int_0^1/2 phi^2
+        amp = mp.sqrt(pressure * mp.mpf(problem.free_space) / (6 * t * norm))
+        f_wall = out["f"][iw]
+        c_u = t / (q * dlt * pressure)
+        by_xi = {x: (amp * out["v"][i], c_u * amp * (f_wall - out["f"][i])) for i, x in enumerate(xs)}
+        vals = [by_xi[key(v)] for v in y]
+    return ExactSolution(
+        problem=problem,
+        eigenvalue=mu,
+        pressure=pressure,
+        y=y,
+        thermal_velocity=[v for v, _ in vals],
+        flow_velocity=[u for _, u in vals],
+        precision=dps,
+    )
+
+
+def weber_even_solution(problem: ChannelProblem, mu, xi, dps=None):
+    r"""The even solution :math:`W(A, x) + W(A, -x)` (``mpmath.pcfw``) at ξ, as a check.
+
+    Precision ``dps`` defaults to the DESIGN rule 2.7·A + 20 digits.
+    """
+    mu = mp.mpf(mu)
+    a_param = mp.mpf(problem.beta) / (2 * mp.sqrt(mu))
+    dps = dps or int(2.7 * float(a_param)) + 20
+    with mp.workdps(dps):
+        x = (4 * mu) ** mp.mpf(0.25) * mp.mpf(xi)
+        return mp.pcfw(a_param, x) + mp.pcfw(a_param, -x)
+
+
+def bessel_even_solution(mu, xi):
+    r"""γ = 0 even solution :math:`\sqrt\xi\,J_{-1/4}(\sqrt\mu\,\xi^2/2)` (ξ > 0)."""
+    xi = mp.mpf(xi)
+    return mp.sqrt(xi) * mp.besselj(mp.mpf(-0.25), mp.sqrt(mp.mpf(mu)) * xi * xi / 2)
+
+
+def bessel_principal_eigenvalue(problem: ChannelProblem, mu_guess: float, digits: int = 20):
+    """γ = 0 principal eigenvalue from the Bessel form (an oracle independent of the series)."""
+    if problem.gamma != 0:
+        raise ValueError("the Bessel form holds for gamma = 0 only")
+    kw = mp.mpf(problem.wall_robin)
+    with mp.workdps(digits + 15):
+
+        def g(mu):
+            f = lambda x: bessel_even_solution(mu, x)  # noqa: E731
+            return mp.diff(f, mp.mpf(0.5)) + kw * f(mp.mpf(0.5))
+
+        return mp.findroot(g, mp.mpf(mu_guess))
