@@ -158,19 +158,19 @@ def exact_solution(problem: ChannelProblem, y, mu_guess: float, digits: int = 20
     """
     mu, _ = principal_eigenvalue(problem, mu_guess, digits)
     y = np.asarray(y, dtype=float)
-    key = lambda v: abs(mp.mpf(0.5) - mp.mpf(float(v)))  # noqa: E731
-    xs = sorted({key(v) for v in y} | {mp.mpf(0.5)})
+    keys = sorted({abs(0.5 - float(v)) for v in y} | {0.5})  # xi in double, as the solvers use
+    xs = [mp.mpf(k) for k in keys]
     out, dps = _adaptive(problem.beta, mu, xs, digits)
     with mp.workdps(dps):
         t, q, dlt = mp.mpf(problem.t), mp.mpf(problem.q), mp.mpf(problem.delta)
         pressure = t / (dlt * mp.sqrt(q * mp.mpf(problem.r) * mu))
-        iw = xs.index(mp.mpf(0.5))
+        iw = keys.index(0.5)
         norm = out["v"][iw] * out["dvb"][iw] - out["vb"][iw] * out["dv"][iw]  # = int_0^1/2 phi^2
         amp = mp.sqrt(pressure * mp.mpf(problem.free_space) / (6 * t * norm))
         f_wall = out["f"][iw]
         c_u = t / (q * dlt * pressure)
-        by_xi = {x: (amp * out["v"][i], c_u * amp * (f_wall - out["f"][i])) for i, x in enumerate(xs)}
-        vals = [by_xi[key(v)] for v in y]
+        by_xi = {x: (amp * out["v"][i], c_u * amp * (f_wall - out["f"][i])) for i, x in enumerate(keys)}
+        vals = [by_xi[abs(0.5 - float(v))] for v in y]
     return ExactSolution(
         problem=problem,
         eigenvalue=mu,
@@ -187,10 +187,10 @@ def weber_even_solution(problem: ChannelProblem, mu, xi, dps=None):
 
     Precision ``dps`` defaults to the DESIGN rule 2.7·A + 20 digits.
     """
-    mu = mp.mpf(mu)
-    a_param = mp.mpf(problem.beta) / (2 * mp.sqrt(mu))
-    dps = dps or int(2.7 * float(a_param)) + 20
+    dps = dps or int(2.7 * problem.beta / (2 * float(mp.sqrt(mu)))) + 20
     with mp.workdps(dps):
+        mu = mp.mpf(mu)
+        a_param = mp.mpf(problem.beta) / (2 * mp.sqrt(mu))
         x = (4 * mu) ** mp.mpf(0.25) * mp.mpf(xi)
         return mp.pcfw(a_param, x) + mp.pcfw(a_param, -x)
 

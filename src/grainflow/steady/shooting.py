@@ -44,7 +44,7 @@ def _shoot(mu, beta, kappa_w, xi_desc):
         return (y[1], (beta - mu * x * x) * y[0])
 
     sol = solve_ivp(
-        rhs, (0.5, 0.0), (1.0, -kappa_w), method="DOP853", t_eval=xi_desc, rtol=_RTOL, atol=1e-300
+        rhs, (0.5, 0.0), (1.0, -kappa_w), method="DOP853", t_eval=xi_desc, rtol=_RTOL, atol=1e-20
     )
     if sol.status != 0 or not np.all(np.isfinite(sol.y)):
         raise SolverError(f"integration from the wall failed: {sol.message}")
