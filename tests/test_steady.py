@@ -121,14 +121,13 @@ def test_energy_equation_from_constitutive_relations():
     phi = sol._interp["phi"]
     amp = sol._interp["amp"]
     vbar = amp * phi(mid) * np.sqrt(g * h)
-    dv = amp * phi(mid, 1) * np.sqrt(g * h) / h  # d/dxi = -d/dY; sign irrelevant below (squared or second)
-    d2v = amp * phi(mid, 2) * np.sqrt(g * h) / h**2
+    d2v = amp * phi(mid, 2) * np.sqrt(g * h) / h**2  # second derivative: d/dxi = -d/dY drops out
     pres = sol.pressure * rho * g * h
     s = p.t * d * rho * vbar**2 / pres  # gap from [4]
-    sigma = (0.5 - (0.5 - mid)) * rho * g * h  # Sigma0 - Y with Y = 1/2 - xi: sigma = xi rho g h
+    sigma = mid * rho * g * h  # Sigma0 - Y = xi with Sigma0 = 1/2
     kappa = model.conductivity(d, vbar, s, p.r)
     eta = model.viscosity(d, rho, vbar, s, p.q)
-    cond = kappa * rho * vbar * d2v + (p.r * d * pres / p.t) * 0 * dv  # kappa rho vbar = r d p / t: constant
+    cond = kappa * rho * vbar * d2v  # d/dy(kappa rho vbar vbar') with kappa rho vbar = r d p / t constant
     heating = sigma**2 / eta
     diss = model.dissipation(rho, vbar, s, p.gamma)
     resid = cond + heating - diss

@@ -254,8 +254,7 @@ def _build(problem: ChannelProblem, mode: PrincipalMode, y, plug_threshold) -> C
 
     # continuum check: shortest gradient length of V and U
     dv_max = amp * np.max(np.abs(dphi))
-    du_max = cu * 0.5 * v0  # |dU/dY| = cu xi V is largest at the wall? not always: take the max
-    du_max = max(du_max, float(np.max(cu * xi * amp * phi)))
+    du_max = float(np.max(cu * xi * amp * phi))  # |dU/dY| = cu xi V, on the nodes
     grad_len = min(v_max / dv_max if dv_max > 0 else math.inf, uc / du_max)
 
     shear = 2.0 * cu * amp * m2
