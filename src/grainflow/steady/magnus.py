@@ -158,11 +158,11 @@ def solve(beta, kappa_w, *, steps_per_phase=4.0, extra_xi=None, xtol=1e-15, esti
         return _mismatch(v, w, kappa_w), z
 
     coarse = max(2.0, steps_per_phase / 2)
-    mu_lo, mu_hi, n = bracket_principal(lambda mu: end(mu, phase_mesh(mu, beta, coarse)), eigenvalue_lower_bound(beta, kappa_w))
-    del n  # shots are counted in end()
+    mu_lo, mu_hi, _ = bracket_principal(lambda mu: end(mu, phase_mesh(mu, beta, coarse)),
+                                        eigenvalue_lower_bound(beta, kappa_w))
 
     def root(xi, lo, hi):
-        return brentq(lambda mu: end(mu, xi)[0], lo, hi, xtol=1e-300, rtol=max(xtol, 4e-16), maxiter=200)
+        return brentq(lambda mu: end(mu, xi)[0], lo, hi, xtol=1e-300, rtol=max(xtol, 1e-15), maxiter=200)
 
     mu = root(phase_mesh(mu_hi, beta, coarse), mu_lo, mu_hi)
 

@@ -81,27 +81,23 @@ def solve(beta, kappa_w, *, extra_xi=None, steps_per_phase=8.0, max_amplificatio
         # below mu_1 the centre slope dphi/dxi is negative (phi rises from the wall inwards)
         return -w0 / math.hypot(v0, w0), count_sign_changes(y[0])
 
+    def failed(message):
+        empty = np.array([])
+        return PrincipalMode(eigenvalue=float("nan"), xi=empty, phi=empty, dphi=empty, method="shooting",
+                             success=False, message=message, n_shots=shots)
+
     mu_lo = eigenvalue_lower_bound(beta, kappa_w)
     amp = plug_amplification(mu_lo, beta)
-    fail = None
     if amp > 300:  # the wanted solution underflows against the growing one: do not try
-        fail = (
+        return failed(
             f"plug too wide for shooting from the wall: integration error grows by ~1e{amp:.0f} "
             "towards the centre (growing exponential); use the default method"
-        )
-        return PrincipalMode(
-            eigenvalue=float("nan"), xi=np.array([]), phi=np.array([]), dphi=np.array([]),
-            method="shooting", success=False, message=fail, n_shots=0,
         )
     try:
         lo, hi, _ = bracket_principal(g, mu_lo, max_iter=60)
         mu = brentq(lambda m: g(m)[0], lo, hi, xtol=1e-300, rtol=1e-15, maxiter=200)
     except SolverError as exc:
-        return PrincipalMode(
-            eigenvalue=float("nan"), xi=np.array([]), phi=np.array([]), dphi=np.array([]),
-            method="shooting", success=False, n_shots=shots,
-            message=f"{exc}: plug too wide for shooting from the wall (error amplification ~1e{amp:.0f})",
-        )
+        return failed(f"{exc}: plug too wide for shooting from the wall (error amplification ~1e{amp:.0f})")
     amp = plug_amplification(mu, beta)
     xi = phase_mesh(mu, beta, steps_per_phase, extra=extra_xi)
     y = _shoot(mu, beta, kappa_w, xi[::-1])
