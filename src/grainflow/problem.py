@@ -23,14 +23,14 @@ from dataclasses import dataclass, fields
 from .errors import InputError
 
 
-def _real(name: str, value, allowed: str) -> float:
+def _real(name: str, value, allowed: str, allow_inf: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         try:
             value = float(value)  # numpy scalars, numeric strings from a CLI
         except (TypeError, ValueError):
             raise InputError(name, f"a real number in {allowed}", value) from None
     value = float(value)
-    if not math.isfinite(value):
+    if not math.isfinite(value) and not (allow_inf and value == math.inf):
         raise InputError(name, f"a finite real number in {allowed}", value)
     return value
 
@@ -45,15 +45,16 @@ PARAMETER_RANGES = {
     "q": ("(0, inf)", lambda v: v > 0, "1", "viscosity constant q of [5]"),
     "r": ("(0, inf)", lambda v: v > 0, "1", "conductivity constant r of [6]"),
     "a": ("(0, inf)", lambda v: v > 0, "1", "wall-loss constant a of [12]"),
-    "slip_length": ("[0, inf)", lambda v: v >= 0, "1",
-                    "wall slip length in grain diameters, u = c du/dy at the wall (Hui et al. 1984); 0: no slip"),
+    "slip_length": ("[0, inf]", lambda v: v >= 0, "1",
+                    "wall slip length in grain diameters, u = c du/dy at the wall (Hui et al. 1984); 0: no slip, "
+                    "inf: a frictionless wall (no shear stress; transient solver only)"),
 }
 
 
 def _check_as(name: str, base: str, value) -> float:
     """Check ``value`` by the range of ``base`` but report it under ``name``."""
     allowed, ok, _, _ = PARAMETER_RANGES[base]
-    v = _real(name, value, allowed)
+    v = _real(name, value, allowed, allow_inf=allowed.endswith("inf]"))
     if not ok(v):
         raise InputError(name, f"in {allowed}", value)
     return v
@@ -66,7 +67,7 @@ def check_parameter(name: str, value) -> float:
     elastic grains between adiabatic walls) are checked by :class:`ChannelProblem`.
     """
     allowed, ok, _, _ = PARAMETER_RANGES[name]
-    v = _real(name, value, allowed)
+    v = _real(name, value, allowed, allow_inf=allowed.endswith("inf]"))
     if not ok(v):
         raise InputError(name, f"in {allowed}", value)
     return v

@@ -248,6 +248,9 @@ def solve_steady(problem: ChannelProblem, *, method: str = DEFAULT_METHOD, n_poi
         raise InputError("n_points", "an integer >= 3", n_points)
     if not (isinstance(plug_threshold, (int, float)) and 0 < plug_threshold < 1):
         raise InputError("plug_threshold", "in (0, 1)", plug_threshold)
+    if math.isinf(problem.slip_length) or math.isinf(problem.slip_right):
+        raise SolverError("no steady state: a frictionless wall (slip_length = inf) carries no shear stress, "
+                          "so nothing holds the grains up against gravity (use grainflow transient)")
     y = _output_grid(int(n_points))
     if not problem.symmetric:
         if method != "fast":

@@ -151,10 +151,17 @@ class Discretisation:
         self.delta, self.gamma, self.free_space = p.delta, p.gamma, p.free_space
         self.robin = (p.wall_robin, p.wall_robin_right)
         self.slip = (p.slip_coefficient, p.slip_coefficient_right)
+        # Two frictionless walls: the channel falls freely as a whole. The state then
+        # holds U − τ (the frame falling with gravity), because U ~ τ grows without
+        # bound while V ~ 1/τ: the round-off of U' in the lab frame, divided by V²
+        # in the heating term, would otherwise swamp the heating itself.
+        self.falling_frame = math.isinf(self.slip[0]) and math.isinf(self.slip[1])
+        self._gravity = 0.0 if self.falling_frame else 1.0
         m = n + 1
         self.m = m
         self.interior = np.r_[1:n]
         self.diff_rows = np.r_[1:n, m + 1:m + n]  # rows with a time derivative
+        self._brows = self._boundary_rows()
 
     # -- fields ---------------------------------------------------------------------------
     def split(self, y):
@@ -179,7 +186,7 @@ class Discretisation:
         wy = g.d1 @ w
         eta = self.q * self.delta * p / (self.t * v)
         flux = eta * uy
-        fu = g.d1 @ flux + 1.0
+        fu = g.d1 @ flux + self._gravity
         b = self.r * self.delta * (g.d2 @ w + wy * wy) + self.q * self.delta * (uy / v) ** 2 - self.gamma / self.delta
         gz = p / (self.t * v) * b
         return fu, gz, dict(v=v, p=p, uy=uy, wy=wy, eta=eta, flux=flux, b=b)
@@ -187,19 +194,24 @@ class Discretisation:
     def boundary_residual(self, y):
         g = self.grid
         u, w = self.split(y)
-        uy0, uy1 = g.d1[0] @ u, g.d1[-1] @ u
-        wy0, wy1 = g.d1[0] @ w, g.d1[-1] @ w
-        return np.array([u[0] - self.slip[0] * uy0, u[-1] + self.slip[1] * uy1,
-                         wy0 - self.robin[0], wy1 + self.robin[1]])
+        _, rows = self.boundary_rows()
+        out = rows @ y
+        return out - np.array([0.0, 0.0, self.robin[0], -self.robin[1]])
 
     def boundary_rows(self):
-        """Linear wall conditions as rows of the Jacobian: (rows, indices in y)."""
+        """Linear wall conditions as rows of the Jacobian: (indices of the rows, rows)."""
+        return self._brows
+
+    def _boundary_rows(self):
         g, m = self.grid, self.m
         rows = np.zeros((4, 2 * m))
-        rows[0, :m] = -self.slip[0] * g.d1[0]
-        rows[0, 0] += 1.0
-        rows[1, :m] = self.slip[1] * g.d1[-1]
-        rows[1, m - 1] += 1.0
+        for k, (node, sign) in enumerate(((0, -1.0), (m - 1, 1.0))):
+            c = self.slip[k]
+            if math.isinf(c):  # frictionless wall: U' = 0
+                rows[k, :m] = g.d1[node]
+            else:
+                rows[k, :m] = sign * c * g.d1[node]
+                rows[k, node] += 1.0
         rows[2, m:] = g.d1[0]
         rows[3, m:] = g.d1[-1]
         return np.array([0, m - 1, m, 2 * m - 1]), rows
@@ -223,7 +235,11 @@ class Discretisation:
         return (fu, gz, f), (fu_u, fu_w, gz_u, gz_w), z_w
 
     # -- energy -----------------------------------------------------------------------------
-    def energy_rates(self, y, fields=None):
+    def frame_velocity(self, tau: float) -> float:
+        """U of the frame in which the state is held: τ for two frictionless walls, else 0."""
+        return float(tau) if self.falling_frame else 0.0
+
+    def energy_rates(self, y, fields=None, tau: float = 0.0):
         """Energy budget terms (per unit channel length, units ρ g^{3/2} h^{3/2}).
 
         Returns kinetic energy ∫U²/2, fluctuation energy ∫V²/2, and the rates of
@@ -236,6 +252,7 @@ class Discretisation:
         u, w = self.split(y)
         if fields is None:
             fields = self.rates(y)[2]
+        u = u + self.frame_velocity(tau)
         v, p, uy, eta = fields["v"], fields["p"], fields["uy"], fields["eta"]
         wt = g.weights
         return dict(
@@ -244,7 +261,8 @@ class Discretisation:
             gravity_work_rate=float(wt @ u),
             dissipation_rate=self.gamma * p / (self.t * self.delta) * float(wt @ v),
             wall_loss_rate=self.r * self.delta * p / self.t * (v[0] * self.robin[0] + v[-1] * self.robin[1]),
-            slip_work_rate=self.slip[0] * eta[0] * uy[0] ** 2 + self.slip[1] * eta[-1] * uy[-1] ** 2,
+            # U η U' at the walls; a frictionless wall (c = inf, U' = 0) does no work
+            slip_work_rate=sum(0.0 if math.isinf(c) else c * eta[i] * uy[i] ** 2 for c, i in zip(self.slip, (0, -1))),
         )
 
 
@@ -675,19 +693,20 @@ def solve_transient(problem: ChannelProblem, t_end: float = 1e3, *, initial="res
         vmax0 = float(saved["vmax0"])
     else:
         u0, v0 = initial_state(problem, points, initial, initial_thermal_velocity, steady_sol)
-        y = np.r_[u0, np.log(v0)]
+        y = np.r_[u0, np.log(v0)]  # frame velocity 0 at τ = 0
         tau, dt = 0.0, float(fixed_dt if fixed_dt is not None else dt_initial)
         counters = dict(steps=0, rejected=0, newton_iterations=0, next_out=0)
         cum = np.zeros(4)
         series = {k: [] for k in SERIES}
         snap_t, snap_u, snap_v = [], [], []
-        er = disc.energy_rates(y)
+        er = disc.energy_rates(y, tau=0.0)
         e0 = er["kinetic_energy"] + er["fluctuation_energy"]
         vmax0 = float(np.max(v0))
 
     def record(y_now, tau_now, dt_now, rate):
-        er = disc.energy_rates(y_now)
+        er = disc.energy_rates(y_now, tau=tau_now)
         u_now, w_now = disc.split(y_now)
+        u_now = u_now + disc.frame_velocity(tau_now)
         v_now = np.exp(w_now)
         row = dict(time=tau_now, step_size=dt_now, mean_flow_velocity=er["gravity_work_rate"],
                    center_flow_velocity=float(u_now[m // 2]), pressure=disc.pressure(w_now),
@@ -703,7 +722,7 @@ def solve_transient(problem: ChannelProblem, t_end: float = 1e3, *, initial="res
     def snapshot(y_now, tau_now):
         u_now, w_now = disc.split(y_now)
         snap_t.append(tau_now)
-        snap_u.append(u_now.copy())
+        snap_u.append(u_now + disc.frame_velocity(tau_now))
         snap_v.append(np.exp(w_now))
 
     def save():
@@ -788,7 +807,7 @@ def solve_transient(problem: ChannelProblem, t_end: float = 1e3, *, initial="res
                 dt = min(max(dt, dt_new) if hit else dt_new, dt_max)
             counters["steps"] += 1
             counters["newton_iterations"] += stages[0].iterations + stages[1].iterations
-            r1, r2 = (disc.energy_rates(s.y) for s in stages)
+            r1, r2 = (disc.energy_rates(s.y, tau=tau + c * step) for s, c in zip(stages, (g, 1.0)))
             cum += step * np.array([(1 - g) * r1[k] + g * r2[k] for k in _RATE_KEYS])
             u_a, w_a = disc.split(y)
             u_b, w_b = disc.split(y_new)
@@ -839,3 +858,131 @@ def solve_transient(problem: ChannelProblem, t_end: float = 1e3, *, initial="res
         stats=dict(steps=counters["steps"], rejected=counters["rejected"],
                    newton_iterations=counters["newton_iterations"], resumed=int(resumed)),
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# The discrete steady state and the spectrum of the linearised operator
+# ---------------------------------------------------------------------------------------------
+def discrete_steady_state(problem: ChannelProblem, points: int | None = None, *, guess=None, source=None,
+                          tol: float = 1e-13, max_iter: int = 60):
+    """The steady state of the collocated equations, by Newton's method.
+
+    ``guess`` is a nodal (U, V) pair (default: the steady solver's state);
+    ``source`` a pair (S_U, S_z) of time-independent forcings. Returns the state
+    vector ``[U, ln V]`` on :func:`chebyshev_grid` ``(points)``.
+    """
+    if points is None:
+        points = default_points(problem)
+    disc = Discretisation(problem, points)
+    m = disc.m
+    if guess is None:
+        from .solution import solve_steady
+
+        ev = solve_steady(problem).evaluate(disc.grid.y)
+        guess = (ev["flow_velocity"], ev["thermal_velocity"])
+    y = np.r_[np.asarray(guess[0], float), np.log(np.asarray(guess[1], float))]
+    bidx, brows = disc.boundary_rows()
+    prev = math.inf
+    for _ in range(max_iter):
+        (fu, gz, _), (fu_u, fu_w, gz_u, gz_w), _ = disc.jacobians(y)
+        if source is not None:
+            fu, gz = fu + source[0], gz + source[1]
+        res = np.r_[fu, gz]
+        jac = np.block([[fu_u, fu_w], [gz_u, gz_w]])
+        jac[bidx] = brows
+        res[bidx] = disc.boundary_residual(y)
+        dy = np.linalg.solve(jac, -res)
+        big = np.max(np.abs(dy[m:]))
+        if big > 2.0:
+            dy *= 2.0 / big
+        y = y + dy
+        size = max(np.max(np.abs(dy[:m])) / (1.0 + np.max(np.abs(y[:m]))), np.max(np.abs(dy[m:])))
+        # converged, or at the round-off floor (the updates stopped shrinking below 1e-9)
+        if size < tol or (size < 1e-9 and size > 0.5 * prev):
+            return y
+        prev = size
+    raise SolverError(f"Newton on the discrete steady state did not converge in {max_iter} iterations")
+
+
+@dataclass(frozen=True)
+class StabilityResult:
+    """Spectrum of the transient equations linearised about the steady state.
+
+    Perturbations evolve as e^{λτ} (τ in units √(h/g)).
+
+    Attributes
+    ----------
+    eigenvalues : ndarray (complex)
+        Finite eigenvalues, the least stable first.
+    slowest_decay_rate : float
+        −Re λ₁ (> 0 when the steady state is linearly stable; units √(g/h)).
+    growth_rate : float
+        max(0, Re λ₁).
+    stable : bool
+        Re λ₁ < 0.
+    y : ndarray
+        Chebyshev points.
+    mode_flow_velocity, mode_thermal_velocity : ndarray (complex)
+        The least stable mode: δU and δV = V·δ(ln V), scaled to max |δU| + max |δV| = 1.
+    parity : ndarray of int
+        Per eigenvalue: +1 for a mode symmetric about Y = 1/2, −1 antisymmetric, 0
+        neither (unequal walls). A symmetric start (such as rest) excites only +1 modes.
+    points : int
+    """
+
+    eigenvalues: np.ndarray = field(repr=False)
+    slowest_decay_rate: float
+    growth_rate: float
+    stable: bool
+    y: np.ndarray = field(repr=False)
+    mode_flow_velocity: np.ndarray = field(repr=False)
+    mode_thermal_velocity: np.ndarray = field(repr=False)
+    parity: np.ndarray = field(repr=False)
+    points: int
+
+    @property
+    def slowest_symmetric_decay_rate(self) -> float:
+        """−Re λ of the least stable mode symmetric about Y = 1/2 (what a symmetric start shows)."""
+        sym = self.eigenvalues[self.parity == 1]
+        return float(-sym[0].real) if len(sym) else math.nan
+
+
+def linear_stability(problem: ChannelProblem, points: int | None = None) -> StabilityResult:
+    r"""Eigenvalues of M δẏ = J δy about the discrete steady state.
+
+    J is the Jacobian of the collocated right-hand sides (∂τU, ∂τz) with respect to
+    (U, ln V), with the linear wall conditions as its boundary rows; M is the
+    Jacobian of (U, z) with respect to (U, ln V) (identity for U, the rank-one
+    corrected (1+6t)I − 3t·1·(2wV²/Q)ᵀ for z) with zero boundary rows, so the
+    wall rows give infinite eigenvalues, which are dropped. The generalised problem
+    is solved by QZ (:func:`scipy.linalg.eig`).
+    """
+    if points is None:
+        points = default_points(problem)
+    disc = Discretisation(problem, points)
+    m = disc.m
+    y = discrete_steady_state(problem, points)
+    (_, _, _), (fu_u, fu_w, gz_u, gz_w), z_w = disc.jacobians(y)
+    bidx, brows = disc.boundary_rows()
+    jac = np.block([[fu_u, fu_w], [gz_u, gz_w]])
+    mass = np.block([[np.eye(m), np.zeros((m, m))], [np.zeros((m, m)), z_w]])
+    jac[bidx] = brows
+    mass[bidx] = 0.0
+    lam, vec = scipy.linalg.eig(jac, mass)
+    finite = np.isfinite(lam) & (np.abs(lam) < 1e14)
+    lam, vec = lam[finite], vec[:, finite]
+    order = np.argsort(-lam.real)
+    lam, vec = lam[order], vec[:, order]
+    flip = np.r_[np.arange(m)[::-1], m + np.arange(m)[::-1]]
+    norm = np.linalg.norm(vec, axis=0)
+    parity = np.where(np.linalg.norm(vec - vec[flip], axis=0) < 1e-6 * norm, 1,
+                      np.where(np.linalg.norm(vec + vec[flip], axis=0) < 1e-6 * norm, -1, 0))
+    v0 = np.exp(y[m:])
+    du, dv = vec[:m, 0], v0 * vec[m:, 0]
+    scale = np.max(np.abs(du)) + np.max(np.abs(dv))
+    k = np.argmax(np.abs(du) + np.abs(dv))
+    phase = (du + dv)[k] / abs((du + dv)[k]) if abs((du + dv)[k]) > 0 else 1.0
+    lead = float(lam[0].real)
+    return StabilityResult(eigenvalues=lam, slowest_decay_rate=-lead, growth_rate=max(0.0, lead), stable=lead < 0,
+                           y=disc.grid.y.copy(), mode_flow_velocity=du / scale / phase,
+                           mode_thermal_velocity=dv / scale / phase, parity=parity, points=points)
