@@ -60,6 +60,19 @@ SCHEMA = {
         "plug_threshold": (0.01, "plug where V < plug_threshold * max V"),
         "chunk_size": (20000, "points per chunk of a sweep"),
     },
+    "transient": {
+        "enabled": (False, "true: `grainflow run` integrates in time (DESIGN.md section 3) instead of solving the steady state"),
+        "t_end": (1000.0, "last time, in units sqrt(h/g) (the run stops earlier at the steady state)"),
+        "initial": ("rest", "rest (U = 0, uniform V) or steady (the steady solver's state)"),
+        "initial_thermal_velocity": (None, "uniform V of a start from rest, units sqrt(gh) (default: the V of the steady pressure)"),
+        "points": (None, "Chebyshev intervals, even, in [8, 512] (default: about 8 per Airy length of the band)"),
+        "rtol": (1e-4, "local error tolerance of the time steps"),
+        "output_times": (None, "snapshot times: a list or range 'start:stop:num[:log]' (default: 0 and 60 log-spaced)"),
+        "stop_at_steady": (True, "stop when the profiles change by less than 1e-10 per unit time"),
+        "out": ("transient", "output folder: transient.nc, transient.png, the animation, checkpoint.npz, case.toml"),
+        "animation": ("gif", "gif, mp4 (needs ffmpeg) or none"),
+        "checkpoint_every": (30.0, "seconds of wall time between checkpoints (also written at every snapshot)"),
+    },
     "output": {
         "format": ("summary", "summary, json or csv (a sweep writes NetCDF)"),
         "path": ("", "output file ('' : standard output; a sweep needs a path ending in .nc)"),
@@ -212,6 +225,12 @@ class Case:
     def run(self, progress=True):
         """Solve (or sweep) the case and write its output; returns the solution or SweepResult."""
         n, out = self.values["numerics"], self.values["output"]
+        if not isinstance(self.values["transient"]["enabled"], bool):
+            raise InputError("transient.enabled", "true or false", self.values["transient"]["enabled"])
+        if self.values["transient"]["enabled"]:
+            from .transient_output import run_transient_case
+
+            return run_transient_case(self, progress=progress)
         if out["format"] not in ("summary", "json", "csv"):
             raise InputError("output.format", "summary, json or csv", out["format"])
         if self.is_sweep:

@@ -39,6 +39,20 @@ _RIGHT_WALL = {  # CLI flag -> (API name, help): the wall at Y = 1 when it diffe
 }
 
 
+_TRANSIENT = {  # CLI flag -> (destination, help) of grainflow transient
+    "--t-end": ("t_end", "last time in units sqrt(h/g) (default 1000; the run stops at the steady state)"),
+    "--initial": ("initial", "rest (U = 0, uniform V; default) or steady"),
+    "--initial-thermal-velocity": ("initial_thermal_velocity",
+                                   "uniform V of the start from rest (default: the V of the steady pressure)"),
+    "--points": ("transient_points", "Chebyshev intervals, even, in [8, 512] (default: from the band's Airy length)"),
+    "--rtol": ("rtol", "local error tolerance of the time steps (default 1e-4)"),
+    "--output-times": ("output_times", "snapshot times: list A,B,C or range START:STOP:NUM[:log] "
+                                       "(default: 0 and 60 log-spaced up to --t-end)"),
+    "--animation": ("animation", "gif (default), mp4 (needs ffmpeg) or none"),
+    "--out": ("transient_out", "output folder (default: transient)"),
+}
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2, no usage dump
         self.exit(2, f"{self.prog}: error: {message}\n")
@@ -61,7 +75,8 @@ def _flag_of(parameter: str) -> str:
             "wall_thermal_velocity": "--target-wall-velocity", "mean_flow_velocity": "--target-mean-velocity",
             "fit": "--fit", "diffuse_fraction": "--diffuse-fraction", "chunk_size": "--chunk-size", "workers": "--workers",
             "plug_threshold": "--plug-threshold", "out": "--out", "gamma/delta": "--gamma/--delta",
-            "scheduler": "--scheduler"}.get(parameter, parameter)
+            "scheduler": "--scheduler", "stop_at_steady": "--no-stop-at-steady",
+            **{dest: flag for flag, (dest, _) in _TRANSIENT.items()}}.get(parameter, parameter)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -157,6 +172,28 @@ def _parser() -> argparse.ArgumentParser:
     ini.add_argument("path", nargs="?", default="case.toml", help="where (default case.toml)")
     ini.add_argument("--force", action="store_true", help="overwrite an existing file")
 
+    tr = sub.add_parser("transient", help="integrate in time from rest (or the steady state): NetCDF, figure, animation",
+                        description="Unsteady channel flow (DESIGN.md section 3). The run writes checkpoints into "
+                                    "--out; an interrupted run resumes with the same command.")
+    for flag, (name, hlp) in _PARAMS.items():
+        tr.add_argument(flag, dest=name, default=None, metavar="X", help=hlp + " (required unless --case)")
+    tr.add_argument("--case", metavar="FILE", help="start from this case file ([channel], [wall], [transient]); "
+                                                   "the flags override it")
+    for flag, name in _CONSTANTS.items():
+        tr.add_argument(flag, dest=name, default=None, metavar="X", help=f"model constant {name} (> 0, default 1)")
+    for flag, (name, hlp) in _SLIP.items():
+        tr.add_argument(flag, dest=name, default=None, metavar="X", help=hlp + "; inf: a frictionless wall")
+    tr.add_argument("--diffuse-fraction", dest="diffuse_fraction", default=None, metavar="F",
+                    help="instead of --slip-length: fraction f in (0, 1] of diffuse wall collisions, c/d = q/f")
+    for flag, (name, hlp) in _RIGHT_WALL.items():
+        tr.add_argument(flag, dest=name, default=None, metavar="X", help=hlp)
+    for flag, (dest, hlp) in _TRANSIENT.items():
+        tr.add_argument(flag, dest=dest, default=None, metavar="X", help=hlp)
+    tr.add_argument("--no-stop-at-steady", dest="stop_at_steady", action="store_const", const="false", default=None,
+                    help="integrate to --t-end even after the steady state is reached")
+    tr.add_argument("--overwrite", action="store_true", help="discard a checkpoint of another run in --out")
+    tr.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+
     f = sub.add_parser("paper", help="reproduce the paper's Figures 2-6 (PNG, PDF and CSV tables)")
     f.add_argument("--out", default="paper-figures", help="output folder (default: paper-figures)")
     return p
@@ -186,6 +223,10 @@ _DEST_KEY = {
     "grain_diameter": "si.grain_diameter", "channel_width": "si.channel_width", "grain_density": "si.grain_density",
     "restitution": "si.restitution", "solid_fraction": "si.solid_fraction", "max_packing": "si.max_packing",
     "gravity": "si.gravity", "b": "si.b",
+    "t_end": "transient.t_end", "initial": "transient.initial",
+    "initial_thermal_velocity": "transient.initial_thermal_velocity", "transient_points": "transient.points",
+    "rtol": "transient.rtol", "output_times": "transient.output_times", "animation": "transient.animation",
+    "transient_out": "transient.out", "stop_at_steady": "transient.stop_at_steady",
 }
 
 
@@ -268,6 +309,9 @@ def _run_case(args) -> int:
 
     case = Case.load(args.case, args.overrides)
     res = case.run(progress=args.progress)
+    if hasattr(res, "paths"):  # a transient case
+        print(res.summary())
+        return 0
     if case.is_sweep:
         print(f"wrote {res.path}: {res.n_points} points, {res.n_failed} failed, {res.computed_chunks} chunks computed, "
               f"{res.reused_chunks} reused")
@@ -355,6 +399,16 @@ def main(argv=None) -> int:
                 raise InputError("path", "a new file (or pass --force)", str(p), "it exists")
             p.write_text(init_text())
             print(f"wrote {p}")
+        elif args.command == "transient":
+            from .transient_output import run_transient_case
+
+            if args.output_times is not None:  # a list or range stays a string for the case
+                args.output_times = '"' + args.output_times.replace('"', "") + '"'
+            for dest in ("initial", "animation", "transient_out"):
+                if getattr(args, dest) is not None:
+                    setattr(args, dest, '"' + getattr(args, dest).replace('"', "") + '"')
+            case = _case_from_flags(args, "transient")
+            print(run_transient_case(case, progress=args.progress, overwrite=args.overwrite).summary())
         elif args.command == "run":
             return _run_case(args)
         elif args.command == "paper":
@@ -366,7 +420,7 @@ def main(argv=None) -> int:
     except InputError as exc:
         msg = str(exc)
         flag = _flag_of(exc.parameter)
-        if args.command in ("solve", "sweep", "invert", "fit"):
+        if args.command in ("solve", "sweep", "invert", "fit", "transient"):
             dest = {k: d for d, k in _DEST_KEY.items()}.get(exc.parameter)
             if dest is not None:  # name the flag the user typed, not the case key behind it
                 if getattr(args, "si", False) and exc.parameter == "si.free_space":
@@ -385,6 +439,8 @@ def main(argv=None) -> int:
         hint = ""
         if args.command in ("sweep", "map"):
             hint = "; finished chunks are kept: run the same command again to resume"
+        elif args.command == "transient" or (args.command == "run" and getattr(args, "case", None)):
+            hint = "; the last checkpoint is kept: run the same command again to resume"
         print(f"grainflow {args.command}: interrupted{hint}", file=sys.stderr)
         return 130
 

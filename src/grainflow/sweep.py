@@ -61,10 +61,11 @@ FLAGS = {
 }
 
 
-def parse_values(name: str, text) -> tuple:
+def parse_values(name: str, text, check=None) -> tuple:
     """Values of one parameter from ``x``, ``a,b,c``, ``start:stop:num`` or ``start:stop:num:log``.
 
-    Every value is checked against the parameter's range.
+    Every value is checked by ``check(name, value) -> float`` (default: against the
+    problem parameter's range, :func:`grainflow.problem.check_parameter`).
 
     Raises
     ------
@@ -98,7 +99,7 @@ def parse_values(name: str, text) -> tuple:
             vals = [v for v in s.split(",")]
             if not s or any(not v.strip() for v in vals):
                 raise InputError(name, form, s)
-    out = tuple(check_parameter(name, v) for v in vals)
+    out = tuple((check or check_parameter)(name, v) for v in vals)
     if len(set(out)) != len(out):
         raise InputError(name, "a list of distinct values", text)
     return out

@@ -473,7 +473,8 @@ class TransientSolution:
                      outcome_time=self.outcome_time, development_time=self.development_time,
                      title="grainflow transient channel flow (DESIGN.md §3)")
         attrs.update({f"relative_difference_{k}": v for k, v in self.comparison.items()})
-        attrs.update({f"stats_{k}": v for k, v in self.stats.items()})
+        # not "resumed": a resumed run writes the same file as an uninterrupted one
+        attrs.update({f"stats_{k}": v for k, v in self.stats.items() if k != "resumed"})
         ds.attrs = attrs
         return ds
 
@@ -826,10 +827,9 @@ def solve_transient(problem: ChannelProblem, t_end: float = 1e3, *, initial="res
             if ck is not None and _time.monotonic() - last_save > checkpoint_every:
                 save()
                 last_save = _time.monotonic()
-            if bar is not None:
-                bar.n = min(tau, float(t_end))
+            if bar is not None:  # tqdm redraws at most every mininterval
                 bar.set_postfix_str(f"Δτ={step:.2g}, Q={series['mean_flow_velocity'][-1]:.5g}", refresh=False)
-                bar.refresh()
+                bar.update(min(tau, float(t_end)) - bar.n)
     except KeyboardInterrupt:
         save()
         raise
