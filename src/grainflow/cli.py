@@ -194,6 +194,11 @@ def _parser() -> argparse.ArgumentParser:
     tr.add_argument("--overwrite", action="store_true", help="discard a checkpoint of another run in --out")
     tr.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
 
+    su = sub.add_parser("startup", help="development time from rest against delta, gamma and Delta H (figure, NetCDF)")
+    su.add_argument("--out", default="startup", help="output folder (default: startup)")
+    su.add_argument("--workers", metavar="N", help="runs at once (default: all cores)")
+    su.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+
     f = sub.add_parser("paper", help="reproduce the paper's Figures 2-6 (PNG, PDF and CSV tables)")
     f.add_argument("--out", default="paper-figures", help="output folder (default: paper-figures)")
     return p
@@ -409,6 +414,14 @@ def main(argv=None) -> int:
                     setattr(args, dest, '"' + getattr(args, dest).replace('"', "") + '"')
             case = _case_from_flags(args, "transient")
             print(run_transient_case(case, progress=args.progress, overwrite=args.overwrite).summary())
+        elif args.command == "startup":
+            from .transient_output import startup_study
+
+            workers = None if args.workers is None else _int("workers", args.workers, "an integer >= 1")
+            if workers is not None and workers < 1:
+                raise InputError("workers", "an integer >= 1", workers)
+            for path in startup_study(args.out, workers=workers, progress=args.progress):
+                print(path)
         elif args.command == "run":
             return _run_case(args)
         elif args.command == "paper":

@@ -282,46 +282,68 @@ class _Stage:
     iterations: int
 
 
-def _solve_stage(disc: Discretisation, guess, base_u, base_z, h, source, newton_tol, max_iter) -> _Stage:
-    """Solve U − base_u − h ∂τU = 0, z − base_z − h ∂τz = 0 (interior) with the wall rows, by Newton."""
-    m, inner = disc.m, disc.interior
+def _stage_residual(disc, y, base_u, base_z, h, source):
+    fu, gz, _ = disc.rates(y)
+    if source is not None:
+        fu = fu + source[0]
+        gz = gz + source[1]
+    u, w = disc.split(y)
+    res = np.r_[u - base_u - h * fu, disc.z_of(w) - base_z - h * gz]
+    bidx, _ = disc.boundary_rows()
+    res[bidx] = disc.boundary_residual(y)
+    return res
+
+
+def _stage_matrix(disc, y, h):
+    """LU of ∂(stage residual)/∂(U, w) at y (wall rows included)."""
+    m = disc.m
+    (_, _, _), (fu_u, fu_w, gz_u, gz_w), z_w = disc.jacobians(y)
+    jac = np.empty((2 * m, 2 * m))
+    jac[:m, :m] = np.eye(m) - h * fu_u
+    jac[:m, m:] = -h * fu_w
+    jac[m:, :m] = -h * gz_u
+    jac[m:, m:] = z_w - h * gz_w
     bidx, brows = disc.boundary_rows()
+    jac[bidx] = brows
+    return scipy.linalg.lu_factor(jac, check_finite=False)
+
+
+def _solve_stage(disc: Discretisation, guess, base_u, base_z, h, source, newton_tol, max_iter, lu=None) -> _Stage:
+    """Solve U − base_u − h ∂τU = 0, z − base_z − h ∂τz = 0 (interior) with the wall rows.
+
+    Simplified Newton: the stage matrix ``lu`` (from the previous stage of the same
+    step, whose h is the same) is reused while it contracts well, and rebuilt at the
+    current iterate when it does not (then the iteration is full Newton).
+    """
+    m, inner = disc.m, disc.interior
     y = guess.copy()
-    for it in range(1, max_iter + 1):
-        with np.errstate(over="raise", invalid="raise", divide="raise"):
+    built_at = 0  # iteration at which lu was built (0: passed in)
+    prev = math.inf
+    with np.errstate(over="raise", invalid="raise", divide="raise"):
+        for it in range(1, max_iter + 1):
             try:
-                (fu, gz, _), (fu_u, fu_w, gz_u, gz_w), z_w = disc.jacobians(y)
+                if lu is None:
+                    lu, built_at = _stage_matrix(disc, y, h), it
+                res = _stage_residual(disc, y, base_u, base_z, h, source)
             except FloatingPointError as exc:
                 raise _NewtonFailure(str(exc)) from None
-        if source is not None:
-            fu = fu + source[0]
-            gz = gz + source[1]
-        u, w = disc.split(y)
-        res = np.empty(2 * m)
-        res[:m] = u - base_u - h * fu
-        res[m:] = disc.z_of(w) - base_z - h * gz
-        jac = np.empty((2 * m, 2 * m))
-        jac[:m, :m] = np.eye(m) - h * fu_u
-        jac[:m, m:] = -h * fu_w
-        jac[m:, :m] = -h * gz_u
-        jac[m:, m:] = z_w - h * gz_w
-        jac[bidx] = brows
-        res[bidx] = disc.boundary_residual(y)
-        lu = scipy.linalg.lu_factor(jac, check_finite=False)
-        dy = scipy.linalg.lu_solve(lu, -res, check_finite=False)
-        if not np.all(np.isfinite(dy)):
-            raise _NewtonFailure("non-finite Newton update")
-        # ln V may not jump by more than 2 in one iteration (a factor e² in V)
-        big = np.max(np.abs(dy[m:]))
-        if big > 2.0:
-            dy *= 2.0 / big
-        y = y + dy
-        size = max(np.max(np.abs(dy[:m])) / (1.0 + np.max(np.abs(y[:m]))), np.max(np.abs(dy[m:])))
-        if size < newton_tol and big <= 2.0:
-            u, w = disc.split(y)
-            k_u = (u - base_u)[inner] / h
-            k_z = (disc.z_of(w) - base_z)[inner] / h
-            return _Stage(y, k_u, k_z, lu, it)
+            dy = scipy.linalg.lu_solve(lu, -res, check_finite=False)
+            if not np.all(np.isfinite(dy)):
+                raise _NewtonFailure("non-finite Newton update")
+            # ln V may not jump by more than 2 in one iteration (a factor e² in V)
+            big = np.max(np.abs(dy[m:]))
+            if big > 2.0:
+                dy *= 2.0 / big
+            y = y + dy
+            size = max(np.max(np.abs(dy[:m])) / (1.0 + np.max(np.abs(y[:m]))), np.max(np.abs(dy[m:])))
+            if size < newton_tol and big <= 2.0:
+                u, w = disc.split(y)
+                k_u = (u - base_u)[inner] / h
+                k_z = (disc.z_of(w) - base_z)[inner] / h
+                return _Stage(y, k_u, k_z, lu, it)
+            if size > 0.3 * prev and built_at != it:  # slow contraction: a fresh matrix next
+                lu = None
+            prev = size
     raise _NewtonFailure(f"Newton did not converge in {max_iter} iterations")
 
 
@@ -338,7 +360,7 @@ def _sdirk2_step(disc, y, tau, dt, source_fn, newton_tol, max_iter):
     bu[inner] += dt * (1.0 - g) * s1.k_u
     bz[inner] += dt * (1.0 - g) * s1.k_z
     src2 = None if source_fn is None else source_fn(tau + dt)
-    s2 = _solve_stage(disc, s1.y, bu, bz, h, src2, newton_tol, max_iter)
+    s2 = _solve_stage(disc, s1.y, bu, bz, h, src2, newton_tol, max_iter, lu=s1.lu)
     est = np.zeros(2 * m)
     est[inner] = dt * g * (s1.k_u - s2.k_u)
     est[m + inner] = dt * g * (s1.k_z - s2.k_z)

@@ -260,3 +260,93 @@ def run_transient_case(case, progress: bool = True, overwrite: bool = False) -> 
         paths.append(animate_transient(sol, out / f"transient.{tr['animation']}", tr["animation"]))
     paths.append(ck)
     return TransientRun(sol, paths)
+
+
+# ---------------------------------------------------------------------------------------------
+# Startup study: development time against δ, γ and ΔH
+# ---------------------------------------------------------------------------------------------
+STUDY_BASE = dict(gamma=0.1, delta=0.02, free_space=0.1, wall_restitution=0.62)
+STUDY_VALUES = {"delta": (0.005, 0.01, 0.02, 0.05, 0.1, 0.2), "gamma": (0.003, 0.01, 0.03, 0.1, 0.3, 1.0),
+                "free_space": (0.02, 0.05, 0.1, 0.2, 0.4)}
+
+
+def _study_point(kw):
+    from .problem import ChannelProblem
+    from .transient import solve_transient
+
+    sol = solve_transient(ChannelProblem(**kw), 1e3, output_times=[0.0])
+    return dict(development_time=sol.development_time, outcome=sol.outcome, outcome_time=sol.outcome_time,
+                steps=sol.stats["steps"], points=len(sol.y) - 1,
+                max_relative_difference=max(abs(v) for v in sol.comparison.values()))
+
+
+def startup_study(out="startup", base=None, values=None, workers=None, progress=True):
+    """Development time from rest (discharge within 1 % of steady) against δ, γ and ΔH.
+
+    Each parameter is varied about ``base`` (default :data:`STUDY_BASE`) over
+    ``values`` (default :data:`STUDY_VALUES`); runs go one per core. Writes
+    ``startup.nc``, ``startup.png`` and ``startup.pdf`` (with local power-law
+    exponents) into ``out`` and returns the paths.
+    """
+    import concurrent.futures as cf
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import xarray as xr
+
+    base = dict(STUDY_BASE if base is None else base)
+    values = dict(STUDY_VALUES if values is None else values)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [(name, v, {**base, name: v}) for name, vals in values.items() for v in vals]
+    results = {}
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), unit="run", desc="startup")
+    with cf.ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
+        futs = {pool.submit(_study_point, kw): (name, v) for name, v, kw in jobs}
+        for f in cf.as_completed(futs):
+            results[futs[f]] = f.result()
+            if bar is not None:
+                bar.update()
+    if bar is not None:
+        bar.close()
+    ds = xr.Dataset(attrs={f"base_{k}": v for k, v in base.items()} | {
+        "title": "development time from rest (discharge within 1 % of steady), grainflow transient"})
+    fig, axes = plt.subplots(1, len(values), figsize=(4.2 * len(values), 3.8), constrained_layout=True)
+    labels = {"delta": "grain size $\\delta = d/h$", "gamma": "inelasticity $\\gamma$",
+              "free_space": "free space $\\Delta H$"}
+    for ax, (name, vals) in zip(np.atleast_1d(axes), values.items()):
+        x = np.array(vals, dtype=float)
+        y = np.array([results[(name, v)]["development_time"] for v in vals])
+        ds[f"development_time_vs_{name}"] = ((name,), y, {"long_name": "development time", "units": "sqrt(h/g)"})
+        ds[f"steps_vs_{name}"] = ((name,), np.array([results[(name, v)]["steps"] for v in vals]))
+        ds[f"points_vs_{name}"] = ((name,), np.array([results[(name, v)]["points"] for v in vals]))
+        ds[f"max_relative_difference_vs_{name}"] = ((name,), np.array(
+            [results[(name, v)]["max_relative_difference"] for v in vals]),
+            {"long_name": "final state vs steady solver, max over P, centre U, discharge"})
+        ok = np.isfinite(y)
+        ax.loglog(x[ok], y[ok], "o-", color="C0")
+        slopes = np.diff(np.log(y)) / np.diff(np.log(x))
+        for i, s_ in enumerate(slopes):
+            if np.isfinite(s_):
+                ax.annotate(f"{s_:.2f}", (math.sqrt(x[i] * x[i + 1]), math.sqrt(y[i] * y[i + 1])), fontsize=8,
+                            color="C3", xytext=(0, 6), textcoords="offset points", ha="center")
+        ax.axvline(base[name], color="0.6", ls=":", lw=1)
+        ax.set(xlabel=labels.get(name, name), ylabel="development time [$\\sqrt{h/g}$]")
+        ax.set_title("red: local exponent d ln τ/d ln x", fontsize=9)
+    b = base
+    fig.suptitle(f"startup from rest: base γ = {b['gamma']:g}, δ = {b['delta']:g}, ΔH = {b['free_space']:g}, "
+                 f"e_w = {b['wall_restitution']:g}", fontsize=11)
+    paths = []
+    for ext in ("png", "pdf"):
+        fig.savefig(out / f"startup.{ext}", dpi=140)
+        paths.append(out / f"startup.{ext}")
+    plt.close(fig)
+    ds.to_netcdf(out / "startup.nc", engine="scipy")
+    paths.append(out / "startup.nc")
+    return paths
