@@ -219,3 +219,17 @@ def test_bad_arguments_are_named(kwargs, name):
     with pytest.raises(InputError) as exc:
         solve_transient(p, args.pop("t_end"), **args)
     assert exc.value.parameter == name
+
+
+def test_startup_study_writes_the_figure_and_the_sqrt_free_space_law(tmp_path):
+    import xarray as xr
+
+    from grainflow.transient_output import startup_study
+
+    paths = startup_study(tmp_path, base=dict(gamma=0.1, delta=0.05, free_space=0.1, wall_restitution=0.62),
+                          values={"delta": (0.05, 0.1), "free_space": (0.1, 0.4)}, workers=2, progress=False)
+    assert {p.name for p in paths} == {"startup.png", "startup.pdf", "startup.nc"}
+    ds = xr.open_dataset(tmp_path / "startup.nc", engine="scipy")
+    t = ds.development_time_vs_free_space.values
+    assert abs(np.log(t[1] / t[0]) / np.log(4.0) - 0.5) < 0.01
+    assert np.all(ds.max_relative_difference_vs_delta.values < 1e-6)

@@ -330,13 +330,24 @@ def _solve_stage(disc: Discretisation, guess, base_u, base_z, h, source, newton_
             dy = scipy.linalg.lu_solve(lu, -res, check_finite=False)
             if not np.all(np.isfinite(dy)):
                 raise _NewtonFailure("non-finite Newton update")
-            # ln V may not jump by more than 2 in one iteration (a factor e² in V)
-            big = np.max(np.abs(dy[m:]))
+            # Where V is within 1e-3 of its maximum, ln V may not jump by more than 2 in
+            # one iteration (a factor e² in V); colder points by at most 20.
+            v = np.exp(y[m:])
+            warm = v >= 1e-3 * v.max()
+            big = np.max(np.abs(dy[m:][warm]))
             if big > 2.0:
                 dy *= 2.0 / big
+            np.clip(dy[m:], -20.0, 20.0, out=dy[m:])
             y = y + dy
-            size = max(np.max(np.abs(dy[:m])) / (1.0 + np.max(np.abs(y[:m]))), np.max(np.abs(dy[m:])))
-            if size < newton_tol and big <= 2.0:
+            # converged: the updates of U and of V = e^w, relative to their maxima, are below
+            # newton_tol (in a cold plug ln V itself cannot settle to 1e-11: the terms ∝ 1/V
+            # amplify round-off there, and nothing depends on it) ...
+            size = max(np.max(np.abs(dy[:m])) / (1.0 + np.max(np.abs(y[:m]))),
+                       np.max(v * np.abs(dy[m:])) / v.max())
+            # ... or stagnating at the round-off floor under full Newton (measured ~1e-10 in
+            # U for a plug with V/max V ~ 1e-8, where the viscosity ∝ 1/V is 1e8 times larger)
+            floor = built_at == it and size < 1e3 * newton_tol and size > 0.5 * prev
+            if (size < newton_tol or floor) and big <= 2.0:
                 u, w = disc.split(y)
                 k_u = (u - base_u)[inner] / h
                 k_z = (disc.z_of(w) - base_z)[inner] / h
@@ -594,7 +605,7 @@ def solve_transient(problem: ChannelProblem, t_end: float = 1e3, *, initial="res
                     rtol: float = 1e-4, atol: float = 1e-9, dt_initial: float = 1e-4, dt_max: float | None = None,
                     fixed_dt: float | None = None, output_times=None, stop_at_steady: bool = True,
                     steady_tol: float = 1e-10, collapse_fraction: float = 1e-6, runaway_factor: float = 1e6,
-                    source=None, steady=True, newton_tol: float = 1e-11, max_newton: int = 25,
+                    source=None, steady=True, newton_tol: float = 1e-10, max_newton: int = 25,
                     checkpoint=None, checkpoint_every: float = 30.0, progress: bool = False) -> TransientSolution:
     r"""Integrate the transient channel equations (module docstring, DESIGN.md §3) in time.
 
@@ -615,7 +626,8 @@ def solve_transient(problem: ChannelProblem, t_end: float = 1e3, *, initial="res
         :func:`default_points`: about 8 points per Airy length of the band, which puts
         the steady state within 1e-7 of the steady solver on the paper's cases.
     rtol, atol : float
-        Local error tolerances (U relative + absolute; ln V absolute ``rtol``).
+        Local error tolerances, relative and absolute (units √(gh)), of U and V; the
+        relative part uses at least 10⁻³ of each field's maximum.
     dt_initial, dt_max : float
         First and largest step (``dt_max`` default t_end/10).
     fixed_dt : float, optional
@@ -810,14 +822,28 @@ def solve_transient(problem: ChannelProblem, t_end: float = 1e3, *, initial="res
                 if fixed_dt is not None:
                     raise SolverError(f"Newton failed at τ = {tau:.6g} with the fixed step {step:.3g}: {exc}") from None
                 counters["rejected"] += 1
+                if counters["rejected"] > 200 and counters["rejected"] > counters["steps"] / 4:
+                    vr = series["min_thermal_velocity"][-1] / series["max_thermal_velocity"][-1]
+                    save()
+                    raise SolverError(
+                        f"the time step keeps failing at τ = {tau:.6g} ({counters['rejected']} rejected steps; "
+                        f"min V / max V = {vr:.1e}): a plug this cold is beyond double precision in this "
+                        "formulation (the viscosity ∝ 1/V spans more than 1e10); see docs/user-guide.md") from None
                 dt = step / 4.0
                 if dt < 1e-13 * max(1.0, tau):
                     raise SolverError(f"step size underflow at τ = {tau:.6g}: {exc}") from None
                 continue
             if fixed_dt is None:
-                u_a, _ = disc.split(y)
-                u_b, _ = disc.split(y_new)
-                sc = np.r_[atol + rtol * np.maximum(np.abs(u_a), np.abs(u_b)), np.full(m, rtol)]
+                u_a, w_a = disc.split(y)
+                u_b, w_b = disc.split(y_new)
+                # errors in U and in V = e^w (δV = V δw), each relative to the field where
+                # it matters, with a floor of 1e-3 of its maximum: in a cooling plug ln V
+                # races down at a rate ∝ 1/V, which nobody needs resolved to rtol.
+                ua = np.maximum(np.abs(u_a), np.abs(u_b))
+                va = np.exp(np.maximum(w_a, w_b))
+                v_new = np.exp(w_b)
+                sc = np.r_[atol + rtol * np.maximum(ua, 1e-3 * ua.max()),
+                           (atol + rtol * np.maximum(va, 1e-3 * va.max())) / v_new]
                 en = float(np.sqrt(np.mean((err / sc) ** 2)))
                 fac = 0.9 * en ** -0.5 if en > 0 else 4.0
                 if en > 1.0:

@@ -266,7 +266,7 @@ def run_transient_case(case, progress: bool = True, overwrite: bool = False) -> 
 # Startup study: development time against δ, γ and ΔH
 # ---------------------------------------------------------------------------------------------
 STUDY_BASE = dict(gamma=0.1, delta=0.02, free_space=0.1, wall_restitution=0.62)
-STUDY_VALUES = {"delta": (0.005, 0.01, 0.02, 0.05, 0.1, 0.2), "gamma": (0.003, 0.01, 0.03, 0.1, 0.3, 1.0),
+STUDY_VALUES = {"delta": (0.01, 0.02, 0.05, 0.1, 0.2), "gamma": (0.003, 0.01, 0.03, 0.1, 0.3, 1.0),
                 "free_space": (0.02, 0.05, 0.1, 0.2, 0.4)}
 
 
@@ -294,6 +294,7 @@ def startup_study(out="startup", base=None, values=None, workers=None, progress=
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
     import xarray as xr
 
     base = dict(STUDY_BASE if base is None else base)
@@ -337,6 +338,7 @@ def startup_study(out="startup", base=None, values=None, workers=None, progress=
                 ax.annotate(f"{s_:.2f}", (math.sqrt(x[i] * x[i + 1]), math.sqrt(y[i] * y[i + 1])), fontsize=8,
                             color="C3", xytext=(0, 6), textcoords="offset points", ha="center")
         ax.axvline(base[name], color="0.6", ls=":", lw=1)
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set(xlabel=labels.get(name, name), ylabel="development time [$\\sqrt{h/g}$]")
         ax.set_title("red: local exponent d ln τ/d ln x", fontsize=9)
     b = base
