@@ -97,7 +97,9 @@ class TransientRun:
         ser = s.series
         lines = [f"outcome: {s.outcome} at τ = {s.outcome_time:.6g} √(h/g) ({s.stats['steps']} steps, "
                  f"{s.stats['rejected']} rejected{', resumed from a checkpoint' if s.stats['resumed'] else ''})",
-                 f"development time (discharge within 1 % of steady): {s.development_time:.6g} √(h/g)",
+                 "development time (discharge within 1 % of steady): "
+                 + (f"{s.development_time:.6g} √(h/g)" if math.isfinite(s.development_time) else
+                    "none (no steady state)" if s.steady is None else "not reached"),
                  f"final: P = {ser['pressure'][-1]:.10g}, mean U = {ser['mean_flow_velocity'][-1]:.10g}, "
                  f"centre U = {ser['center_flow_velocity'][-1]:.10g}"]
         if s.comparison:
