@@ -39,12 +39,12 @@ Numerics (choices and why)
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
+import scipy.interpolate
 import scipy.linalg
 
 from .errors import InputError, SolverError
@@ -125,9 +125,6 @@ def chebyshev_grid(n: int) -> ChebyshevGrid:
     return ChebyshevGrid(n=n, y=y, d1=d1, d2=d2, weights=w / 2.0)
 
 
-import scipy.interpolate  # noqa: E402  (used by ChebyshevGrid.interpolate)
-
-
 # ---------------------------------------------------------------------------------------------
 # The semi-discrete system
 # ---------------------------------------------------------------------------------------------
@@ -160,7 +157,6 @@ class Discretisation:
         m = n + 1
         self.m = m
         self.interior = np.r_[1:n]
-        self.diff_rows = np.r_[1:n, m + 1:m + n]  # rows with a time derivative
         self._brows = self._boundary_rows()
 
     # -- fields ---------------------------------------------------------------------------
@@ -192,11 +188,9 @@ class Discretisation:
         return fu, gz, dict(v=v, p=p, uy=uy, wy=wy, eta=eta, flux=flux, b=b)
 
     def boundary_residual(self, y):
-        g = self.grid
-        u, w = self.split(y)
+        """Residuals of the four wall conditions (linear in y)."""
         _, rows = self.boundary_rows()
-        out = rows @ y
-        return out - np.array([0.0, 0.0, self.robin[0], -self.robin[1]])
+        return rows @ y - np.array([0.0, 0.0, self.robin[0], -self.robin[1]])
 
     def boundary_rows(self):
         """Linear wall conditions as rows of the Jacobian: (indices of the rows, rows)."""
