@@ -79,6 +79,18 @@ def _flag_of(parameter: str) -> str:
             **{dest: flag for flag, (dest, _) in _TRANSIENT.items()}}.get(parameter, parameter)
 
 
+def _add_constant_and_wall_flags(parser, slip_note=""):
+    """Model constants, slip and the wall at Y = 1: the same flags for solve and transient."""
+    for flag, name in _CONSTANTS.items():
+        parser.add_argument(flag, dest=name, default=None, metavar="X", help=f"model constant {name} (> 0, default 1)")
+    for flag, (name, hlp) in _SLIP.items():
+        parser.add_argument(flag, dest=name, default=None, metavar="X", help=hlp + slip_note)
+    parser.add_argument("--diffuse-fraction", dest="diffuse_fraction", default=None, metavar="F",
+                        help="instead of --slip-length: fraction f in (0, 1] of diffuse wall collisions, c/d = q/f")
+    for flag, (name, hlp) in _RIGHT_WALL.items():
+        parser.add_argument(flag, dest=name, default=None, metavar="X", help=hlp)
+
+
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="grainflow", description="Kinetic grain flow in a vertical channel (Haff's model).")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -91,14 +103,7 @@ def _parser() -> argparse.ArgumentParser:
     si.add_argument("--si", action="store_true", help="give the channel in physical units (the flags below)")
     for flag, (name, hlp) in _SI.items():
         si.add_argument(flag, dest=name, default=None, metavar="Q", help=hlp)
-    for flag, name in _CONSTANTS.items():
-        s.add_argument(flag, dest=name, default=None, metavar="X", help=f"model constant {name} (> 0, default 1)")
-    for flag, (name, hlp) in _SLIP.items():
-        s.add_argument(flag, dest=name, default=None, metavar="X", help=hlp)
-    s.add_argument("--diffuse-fraction", dest="diffuse_fraction", default=None, metavar="F",
-                   help="instead of --slip-length: fraction f in (0, 1] of diffuse wall collisions, c/d = q/f")
-    for flag, (name, hlp) in _RIGHT_WALL.items():
-        s.add_argument(flag, dest=name, default=None, metavar="X", help=hlp)
+    _add_constant_and_wall_flags(s)
     s.add_argument("--method", default=None, help="steady method: fast (default, compiled), magnus (pure numpy) or shooting (Haff's)")
     s.add_argument("--points", dest="n_points", default=None, metavar="N", help="output grid points (>= 3, default 201)")
     fmt = s.add_mutually_exclusive_group()
@@ -179,14 +184,7 @@ def _parser() -> argparse.ArgumentParser:
         tr.add_argument(flag, dest=name, default=None, metavar="X", help=hlp + " (required unless --case)")
     tr.add_argument("--case", metavar="FILE", help="start from this case file ([channel], [wall], [transient]); "
                                                    "the flags override it")
-    for flag, name in _CONSTANTS.items():
-        tr.add_argument(flag, dest=name, default=None, metavar="X", help=f"model constant {name} (> 0, default 1)")
-    for flag, (name, hlp) in _SLIP.items():
-        tr.add_argument(flag, dest=name, default=None, metavar="X", help=hlp + "; inf: a frictionless wall")
-    tr.add_argument("--diffuse-fraction", dest="diffuse_fraction", default=None, metavar="F",
-                    help="instead of --slip-length: fraction f in (0, 1] of diffuse wall collisions, c/d = q/f")
-    for flag, (name, hlp) in _RIGHT_WALL.items():
-        tr.add_argument(flag, dest=name, default=None, metavar="X", help=hlp)
+    _add_constant_and_wall_flags(tr, slip_note="; inf: a frictionless wall")
     for flag, (dest, hlp) in _TRANSIENT.items():
         tr.add_argument(flag, dest=dest, default=None, metavar="X", help=hlp)
     tr.add_argument("--no-stop-at-steady", dest="stop_at_steady", action="store_const", const="false", default=None,
