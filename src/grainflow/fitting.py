@@ -3,8 +3,8 @@ r"""Fitting model constants to measured profiles by weighted least squares.
 Data: positions y/h with any of the flow velocity U, the granular temperature
 :math:`T = V^2/3` and the solid fraction :math:`\nu = \nu_{max}(1 + s/d)^{-3}`
 (dimensionless as in the model), each with optional standard errors. The chosen
-constants among t, q, r, a, b, e_w are fitted (positive constants in log space,
-e_w in [0, 1)) with scipy's trust-region ``least_squares``; the rest stay at the
+constants among t, q, r, a, b, e_w and the slip length c/d of both walls are fitted
+(positive constants in log space, e_w in [0, 1)) with scipy's trust-region ``least_squares``; the rest stay at the
 values of the given problem (γ = b(1 − ε²) with ε fixed through γ₀/b₀).
 
 Reported: the fitted values, standard errors from the Jacobian at the optimum
@@ -30,7 +30,7 @@ from .errors import InputError, SolverError
 from .problem import ChannelProblem
 from .solution import solve_steady
 
-FITTABLE = ("t", "q", "r", "a", "b", "wall_restitution")
+FITTABLE = ("t", "q", "r", "a", "b", "wall_restitution", "slip_length")
 OBSERVABLES = ("flow_velocity", "granular_temperature", "solid_fraction")
 
 
@@ -125,6 +125,9 @@ def fit_constants(problem: ChannelProblem, data: ProfileData, names, *, b=1.0, m
             start.append(math.log(e / (1 - e)))
         elif n == "b":
             start.append(math.log(b))
+        elif n == "slip_length":  # both walls; no slip (0) or a frictionless wall (inf) start from one diameter
+            c = problem.slip_length
+            start.append(math.log(c if 0 < c < math.inf else 1.0))
         else:
             start.append(math.log(getattr(problem, n)))
 

@@ -1,0 +1,160 @@
+r"""What a DEM run measured: steady-state detection, block-averaged profiles, the force balance.
+
+Everything here works on arrays parsed from LAMMPS output, so it is tested without LAMMPS.
+
+Steady state (:func:`classify`), judged on the last ``window`` of the time series:
+
+* **steady** — the mean velocity ū drifts by less than ``drift_tolerance`` of itself across
+  the window (least-squares slope × window), and the wall shear force F (both walls, along the
+  flow, averaged over every time step) balances the weight W = Nmg: :math:`|\overline{F}/W - 1|`
+  and the change of the mean of F/W from the first to the second half of the window are both
+  below ``balance_tolerance``;
+* **free_fall** — the walls carry less than 10 % of the weight over the window: the grains
+  have stopped touching the walls and accelerate at nearly g;
+* **jammed** — the fluctuation energy per grain is below 1e-6 gd and \|ū\| < 1e-3 √(gd):
+  a static plug held up by the walls;
+* otherwise still developing (or, at ``t_max``, **unsteady**).
+
+Profiles: each averaging block (``block_time`` long) gives per bin the mean count ⟨n⟩ and the
+number-weighted means of v_i and v_i² over the block's samples. Per block, the temperature
+components are :math:`T_{ii} = \langle v_i^2\rangle - \langle v_i\rangle^2`; the reported value is
+the count-weighted mean over blocks and its error the standard error of the block values
+(standard deviation / √(blocks − 1)).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+FREE_FALL_LOAD = 0.1
+JAM_TEMPERATURE = 1e-6
+JAM_VELOCITY = 1e-3
+
+
+def linear_drift(t: np.ndarray, y: np.ndarray) -> float:
+    """Change of the least-squares line through (t, y) across the span of t."""
+    if len(t) < 3:
+        return math.inf
+    slope = np.polyfit(t, y, 1)[0]
+    return float(slope * (t[-1] - t[0]))
+
+
+def classify(time, mean_velocity, wall_force, fluctuation_energy, weight, *, window, drift_tolerance,
+             balance_tolerance):
+    """The state of the flow judged on the last ``window`` of the series (module docstring).
+
+    Parameters
+    ----------
+    time, mean_velocity, wall_force, fluctuation_energy : array_like
+        The series: t (√(d/g)), ū (√(gd)), the shear force of the grains on both walls along the flow
+        (mg), the fluctuation kinetic energy per grain ½Σ T_ii (mgd).
+    weight : float
+        W = Nmg.
+    window : float
+        Length of the judged window.
+
+    Returns
+    -------
+    state : str
+        ``steady``, ``free_fall``, ``jammed`` or ``developing``.
+    diagnostics : dict
+        ``velocity_drift`` (relative), ``load`` (mean F/W), ``load_drift``, ``mean_velocity``.
+    """
+    t = np.asarray(time, float)
+    diag = {"velocity_drift": math.inf, "load": math.nan, "load_drift": math.inf, "mean_velocity": math.nan}
+    if len(t) == 0 or t[-1] - t[0] < window * (1 - 1e-9):
+        return "developing", diag
+    sel = t >= t[-1] - window * (1 - 1e-9)
+    u = np.asarray(mean_velocity, float)[sel]
+    load = np.asarray(wall_force, float)[sel] / weight
+    ts = t[sel]
+    ubar = float(np.mean(u))
+    diag["mean_velocity"] = ubar
+    diag["velocity_drift"] = abs(linear_drift(ts, u)) / max(abs(ubar), JAM_VELOCITY)
+    diag["load"] = float(np.mean(load))
+    half = ts < ts[0] + 0.5 * (ts[-1] - ts[0])
+    diag["load_drift"] = abs(float(np.mean(load[~half]) - np.mean(load[half])))
+    if float(np.mean(np.asarray(fluctuation_energy, float)[sel])) < JAM_TEMPERATURE and abs(ubar) < JAM_VELOCITY:
+        return "jammed", diag
+    if diag["load"] < FREE_FALL_LOAD:
+        return "free_fall", diag
+    if (diag["velocity_drift"] < drift_tolerance and abs(diag["load"] - 1) < balance_tolerance
+            and diag["load_drift"] < balance_tolerance):
+        return "steady", diag
+    return "developing", diag
+
+
+def block_statistics(values: np.ndarray, weights: np.ndarray | None = None):
+    """Mean over blocks (axis 0; weighted if ``weights``) and the standard error of the block values."""
+    values = np.asarray(values, float)
+    nb = values.shape[0]
+    if weights is None:
+        mean = values.mean(axis=0)
+    else:
+        w = np.asarray(weights, float)
+        tot = w.sum(axis=0)
+        mean = np.where(tot > 0, (w * values).sum(axis=0) / np.where(tot > 0, tot, 1), np.nan)
+    if nb < 2:
+        return mean, np.full_like(mean, np.nan)
+    err = values.std(axis=0, ddof=1) / math.sqrt(nb)
+    return mean, err
+
+
+def block_profiles(profile: dict, dimension: int, bin_volume: float, grain_volume: float) -> dict:
+    """Profiles with errors from parsed fix ave/chunk blocks (module docstring).
+
+    Returns arrays over bins: ``count``, ``solid_fraction``, ``velocity_<c>`` and ``temperature_<cc>``
+    for each component c, each with ``<name>_err``; bins never visited are NaN.
+    """
+    comps = ("x", "y") if dimension == 2 else ("x", "y", "z")
+    n = profile["count"]
+    out = {}
+    out["count"], out["count_err"] = block_statistics(n)
+    nu = n * grain_volume / bin_volume
+    out["solid_fraction"], out["solid_fraction_err"] = block_statistics(nu)
+    temps = {}
+    for c in comps:
+        v = profile[f"v{c}"]
+        out[f"velocity_{c}"], out[f"velocity_{c}_err"] = block_statistics(np.where(n > 0, v, 0.0), n)
+        temps[c] = np.where(n > 0, np.maximum(profile[f"v_v{c}{c}"] - v**2, 0.0), 0.0)
+        out[f"temperature_{c}{c}"], out[f"temperature_{c}{c}_err"] = block_statistics(temps[c], n)
+    # derived per block, then averaged: the rms fluctuation speed (the model's v-bar) and T_xx/T_yy
+    speed = np.sqrt(sum(temps.values()))
+    out["thermal_speed"], out["thermal_speed_err"] = block_statistics(speed, n)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(temps["y"] > 0, temps["x"] / np.where(temps["y"] > 0, temps["y"], 1.0), np.nan)
+    ok = np.isfinite(ratio).all(axis=0)
+    out["anisotropy"], out["anisotropy_err"] = block_statistics(np.where(np.isfinite(ratio), ratio, 0.0), n)
+    out["anisotropy"] = np.where(ok, out["anisotropy"], np.nan)
+    empty = n.sum(axis=0) == 0
+    for k in out:
+        out[k] = np.where(empty, np.nan, out[k]) if k not in ("count", "count_err", "solid_fraction",
+                                                              "solid_fraction_err") else out[k]
+    return out
+
+
+def band_and_plug(y: np.ndarray, u: np.ndarray, v: np.ndarray, plug_threshold: float):
+    """Shear-band thickness (from Y = 0, where U − U(0) first reaches 99 % of its maximum, linearly
+    interpolated), plug fraction (share of the width where V < plug_threshold · max V) and the
+    velocities at the wall and the centre line, from profiles on points y in [0, 1] — the
+    definitions of :class:`grainflow.ChannelSolution`, applied to measured profiles.
+    """
+    y, u, v = (np.asarray(a, float) for a in (y, u, v))
+    ok = np.isfinite(u) & np.isfinite(v)
+    y, u, v = y[ok], u[ok], v[ok]
+    du = u - u[0]
+    target = 0.99 * du.max()
+    k = int(np.argmax(du >= target))
+    if k == 0:
+        band = 0.0
+    else:
+        band = float(y[k - 1] + (target - du[k - 1]) * (y[k] - y[k - 1]) / (du[k] - du[k - 1]))
+    # plug: the width of the region below the level, by linear interpolation of V between points
+    level = plug_threshold * v.max()
+    yy = np.linspace(y[0], y[-1], 4001)
+    plug = float(np.mean(np.interp(yy, y, v) < level)) * (y[-1] - y[0])
+    centre = float(np.interp(0.5, y, u))
+    return {"shear_band_thickness": band, "plug_fraction": plug, "slip_velocity": float(u[0]),
+            "centre_velocity": centre}

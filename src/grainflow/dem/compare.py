@@ -1,0 +1,224 @@
+r"""The DEM against the kinetic model, side by side, in the model's variables.
+
+Variables: Y = (y − d/2)/h across the channel (0 and 1 at the wall-grain surfaces),
+U = u/√(gh), V = v̄/√(gh) with v̄² = Σᵢ Tᵢᵢ the mean square fluctuation speed (the model's
+v̄), and the solid fraction ν. The model side is the steady solution of the case's
+:class:`~grainflow.ChannelProblem` — once with the case's constants (the paper's t = q =
+r = a = b = 1 unless the case says otherwise), once with constants fitted to the DEM's U
+and T = V²/3 profiles by :func:`grainflow.fitting.fit_constants` (the slip length among
+them: the DEM's rough walls slip, the paper's walls do not). The model's ν follows its own
+density law in D dimensions, ν = ν_cell (1 + s/d)^(−D), ν_cell = π/4 (disks) or π/6.
+
+The table compares, for the DEM and both model curves, with the same definitions
+(:func:`grainflow.dem.analysis.band_and_plug`): the shear-band thickness in grain
+diameters, the plug fraction (V < 10 % of its maximum), the slip velocity U(0) and the
+centre-line velocity U(1/2).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError, SolverError
+from ..fitting import FITTABLE, FitResult, ProfileData, fit_constants
+from ..problem import ChannelProblem
+from ..solution import solve_steady
+from .analysis import band_and_plug
+from .channel import CELL_PACKING
+from .run import PLUG_THRESHOLD, DemResult
+
+DEFAULT_FIT = ("q", "r", "b", "a", "slip_length")
+TABLE_COLUMNS = ("shear_band_thickness_grains", "plug_fraction", "slip_velocity", "centre_velocity",
+                 "mean_velocity", "wall_pressure")
+
+
+def _model_profiles(problem: ChannelProblem, y, dimension):
+    sol = solve_steady(problem, n_points=3)
+    e = sol.evaluate(np.clip(y, 0.0, 1.0))
+    nu = CELL_PACKING[dimension] * (1.0 + e["gap"] / problem.delta) ** (-dimension)
+    return {"flow_velocity": e["flow_velocity"], "thermal_velocity": e["thermal_velocity"], "solid_fraction": nu,
+            "solution": sol}
+
+
+def _row(problem: ChannelProblem, dimension) -> dict:
+    yy = np.linspace(0.0, 1.0, 801)
+    m = _model_profiles(problem, yy, dimension)
+    row = band_and_plug(yy, m["flow_velocity"], m["thermal_velocity"], PLUG_THRESHOLD)
+    row["shear_band_thickness_grains"] = row["shear_band_thickness"] / problem.delta
+    row["mean_velocity"] = m["solution"].scalars["mean_flow_velocity"]
+    row["wall_pressure"] = m["solution"].scalars["pressure"]
+    return row
+
+
+def profile_data(result: DemResult) -> ProfileData:
+    """The DEM's U and T = V²/3 at the bins inside the channel, with their block errors, for the fit."""
+    p = result.profiles
+    inside = (p["Y"] >= -1e-9) & (p["Y"] <= 1 + 1e-9) & np.isfinite(p["flow_velocity"])
+    y = np.clip(p["Y"][inside], 0.0, 1.0)
+    u, ue = p["flow_velocity"][inside], p["flow_velocity_err"][inside]
+    v, ve = p["thermal_velocity"][inside], p["thermal_velocity_err"][inside]
+    temp, temp_err = v**2 / 3, 2 * v * ve / 3
+
+    # a floor on the errors: a bin that happens to scatter little must not dominate the fit
+    def floor(e, x):
+        return np.maximum(np.nan_to_num(e, nan=0.0), 0.01 * np.nanmax(np.abs(x)))
+
+    return ProfileData(y=y, values={"flow_velocity": u, "granular_temperature": temp},
+                       errors={"flow_velocity": floor(ue, u), "granular_temperature": floor(temp_err, temp)})
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """DEM and model side by side: the table rows, the fit, the model curves."""
+
+    result: DemResult
+    problem: ChannelProblem
+    rows: dict
+    fit: FitResult | None
+    fit_error: str | None
+
+    def table_markdown(self) -> str:
+        head = "| | band (d) | plug fraction | slip U(0) | centre U(1/2) | mean U | wall P |"
+        lines = [head, "|---|---|---|---|---|---|---|"]
+        for name, row in self.rows.items():
+            lines.append(f"| {name} | " + " | ".join(f"{row[c]:.3g}" for c in TABLE_COLUMNS) + " |")
+        return "\n".join(lines)
+
+    def write_table(self, path) -> Path:
+        path = Path(path)
+        with path.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["source", *TABLE_COLUMNS])
+            for name, row in self.rows.items():
+                w.writerow([name, *(repr(float(row[c])) for c in TABLE_COLUMNS)])
+        return path
+
+    def summary(self) -> str:
+        lines = [self.table_markdown()]
+        if self.fit is not None:
+            lines.append(self.fit.summary())
+        elif self.fit_error:
+            lines.append(f"no fit: {self.fit_error}")
+        return "\n".join(lines)
+
+
+def compare(result: DemResult, problem: ChannelProblem, fit_names=DEFAULT_FIT) -> Comparison:
+    """Table rows for the DEM, the model with the case's constants and (if it converges) the fitted model."""
+    if result.outcome != "steady":
+        raise SolverError(f"no comparison: the DEM run ended {result.outcome.replace('_', ' ')}, not steady")
+    for n in fit_names:
+        if n not in FITTABLE:
+            raise InputError("dem.fit", "names among " + ", ".join(FITTABLE), n)
+    s = result.scalars
+    rows = {"DEM": {c: s[c] for c in TABLE_COLUMNS if c != "mean_velocity"}}
+    rows["DEM"]["mean_velocity"] = s["mean_velocity_h"]
+    rows["model (case constants)"] = _row(problem, result.channel.dimension)
+    fit, err = None, None
+    if fit_names:
+        try:
+            fit = fit_constants(problem, profile_data(result), fit_names)
+            rows["model (fitted)"] = _row(fit.problem, result.channel.dimension)
+        except (SolverError, InputError, ValueError) as exc:
+            err = str(exc)
+    return Comparison(result=result, problem=problem, rows=rows, fit=fit, fit_error=err)
+
+
+def plot_comparison(cmp: Comparison, path) -> Path:
+    """Four panels — U, V, ν, T_xx/T_yy against Y — DEM with error bars, model with case and fitted constants."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    res, p = cmp.result, cmp.result.profiles
+    dim = res.channel.dimension
+    yy = np.linspace(0, 1, 401)
+    curves = [("model, case constants", cmp.problem, "C1", "--")]
+    if cmp.fit is not None:
+        curves.append(("model, fitted", cmp.fit.problem, "k", "-"))
+    models = [(lbl, _model_profiles(pr, yy, dim), c, ls) for lbl, pr, c, ls in curves]
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7.4), constrained_layout=True)
+    panels = [("flow_velocity", "U = u / sqrt(gh)"), ("thermal_velocity", "V = v / sqrt(gh),  v² = Σ T_ii"),
+              ("solid_fraction", "solid fraction ν"), ("anisotropy", "T_xx / T_yy (flow / across)")]
+    for ax, (key, label) in zip(axes.ravel(), panels):
+        ax.errorbar(p["Y"], p[key], yerr=p[key + "_err"], fmt="o", ms=3.5, color="C0", ecolor="C0", capsize=2,
+                    label="DEM (block means ± s.e.)")
+        if key == "anisotropy":
+            ax.axhline(1.0, color="k", lw=1, ls=":", label="model: isotropic")
+        else:
+            for lbl, m, c, ls in models:
+                ax.plot(yy, m[key], color=c, ls=ls, lw=1.6, label=lbl)
+        ax.set_xlabel("Y = (y − d/2) / h")
+        ax.set_ylabel(label)
+        ax.set_xlim(-0.03, 1.03)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8, loc="lower center")
+    ch = res.channel
+    title = (f"{'disks' if dim == 2 else 'spheres'}: h = {ch.width:g} d, e = {ch.restitution:g}, e_w = "
+             f"{ch.wall_restitution:g}, wall gap {ch.wall_gap:g} d, μ = {ch.friction:g}, ν̄ = {ch.solid_fraction:g}, "
+             f"N = {ch.n_grains}")
+    if cmp.fit is not None:
+        title += "\nfitted: " + ", ".join(f"{n} = {cmp.fit.values[n]:.3g}" for n in cmp.fit.names)
+    fig.suptitle(title, fontsize=9.5)
+    path = Path(path)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def plot_series(result: DemResult, path) -> Path:
+    """Mean velocity and wall load (shear force / weight) against time, the steady time marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = result.series
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 5.6), sharex=True, constrained_layout=True)
+    a1.plot(s["time"], s["mean_velocity"], lw=1)
+    a1.set_ylabel("mean velocity ū / sqrt(gd)")
+    a2.plot(s["time"], s["load"], lw=0.6, color="C2", alpha=0.6, label="per interval")
+    w = max(1, int(len(s["load"]) / 60))
+    if len(s["load"]) > w:
+        kern = np.ones(w) / w
+        a2.plot(s["time"][w - 1:], np.convolve(s["load"], kern, mode="valid"), color="k", lw=1.4,
+                label=f"running mean ({w} intervals)")
+    a2.axhline(1.0, color="C3", ls=":", lw=1)
+    a2.set_ylabel("wall shear force / weight")
+    a2.set_xlabel("t / sqrt(d/g)")
+    a2.legend(fontsize=8)
+    for ax in (a1, a2):
+        ax.grid(alpha=0.3)
+        if result.steady_time is not None:
+            ax.axvline(result.steady_time, color="C3", lw=1, ls="--")
+    fig.suptitle(f"DEM run: {result.outcome.replace('_', ' ')}"
+                 + (f", steady from t = {result.steady_time:.4g} (dashed); averaged after it"
+                    if result.steady_time is not None else ""), fontsize=10)
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def pick_fit_names(text) -> tuple:
+    """``"q,r,b"`` → ("q", "r", "b"); "" or "none" → no fit."""
+    if text is None:
+        return DEFAULT_FIT
+    if isinstance(text, (list, tuple)):
+        names = tuple(str(x).strip() for x in text)
+    else:
+        names = tuple(x.strip() for x in str(text).split(",") if x.strip())
+    if names in ((), ("none",)):
+        return ()
+    for n in names:
+        if n not in FITTABLE:
+            raise InputError("dem.fit", "names among " + ", ".join(FITTABLE) + " (comma-separated) or none", n)
+    return names
+
+
+__all__ = ["compare", "plot_comparison", "plot_series", "Comparison", "profile_data", "DEFAULT_FIT"]
