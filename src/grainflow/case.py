@@ -96,7 +96,7 @@ SCHEMA = {
         "bin_width": (1.0, "bin width across the channel, grain diameters"),
         "np": (1, "MPI ranks per run"),
         "fit": ("q,r,b,a,slip_length", "model constants fitted to the DEM profiles (comma-separated, or none)"),
-        "out": ("dem", "output folder: dem.nc, profiles.csv, compare.png, series.png, table.csv, LAMMPS files"),
+        "out": ("dem.out", "output folder: dem.nc, profiles.csv, compare.png, series.png, table.csv, LAMMPS files"),
     },
     "output": {
         "format": ("summary", "summary, json or csv (a sweep writes NetCDF)"),

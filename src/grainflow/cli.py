@@ -197,6 +197,19 @@ def _parser() -> argparse.ArgumentParser:
     su.add_argument("--workers", metavar="N", help="runs at once (default: all cores)")
     su.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
 
+    dm = sub.add_parser("dem", help="the same channel as a LAMMPS particle simulation, compared with the model",
+                        description="Discrete-element simulation (LAMMPS) of the case's channel: frozen-grain walls, "
+                                    "steady-state detection, block-averaged profiles, the model side by side (figure, "
+                                    "table, fit). Runs resume from their restart files: run the same command again.")
+    dm.add_argument("items", nargs="*", metavar="CASE.toml | section.key=value",
+                    help="case files (several run side by side) and overrides applied to every case, "
+                         "e.g. dem.dimension=3 wall.restitution=0.8")
+    dm.add_argument("--out", metavar="DIR", help="output folder (default: dem.out; with several cases DIR/<case name>)")
+    dm.add_argument("--np", dest="np", metavar="N", help="MPI ranks per run (default: dem.np, 1)")
+    dm.add_argument("--jobs", metavar="J", help="cases at once (default: one per core, at most the number of cases)")
+    dm.add_argument("--overwrite", action="store_true", help="discard a run of other parameters in the output folder")
+    dm.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bars")
+
     f = sub.add_parser("paper", help="reproduce the paper's Figures 2-6 (PNG, PDF and CSV tables)")
     f.add_argument("--out", default="paper-figures", help="output folder (default: paper-figures)")
     return p
@@ -323,6 +336,51 @@ def _run_case(args) -> int:
     return 0
 
 
+def _run_dem(args) -> int:
+    import os
+    from pathlib import Path
+
+    from .case import Case
+    from .dem.cases import run_dem_cases
+
+    files = [x for x in args.items if "=" not in x]
+    overrides = [x for x in args.items if "=" in x]
+    if args.np is not None:
+        overrides.append(f"dem.np={_int('np', args.np, 'an integer in [1, 4096]')}")
+    cases = [Case.load(f, overrides) for f in files] or [Case.from_mapping({}, overrides, source="defaults")]
+    for c in cases:
+        if c.is_sweep:
+            raise InputError("case", "single values for a DEM run (no lists or ranges)", c.source)
+    if len(cases) == 1:
+        outs = [Path(args.out or cases[0].values["dem"]["out"])]
+    else:
+        stems = [Path(f).stem for f in files]
+        if len(set(stems)) < len(stems):
+            raise InputError("case", "files with different names (each gets the folder <out>/<name>)", files)
+        outs = [Path(args.out or "dem") / s for s in stems]
+    if args.jobs is None:
+        ranks = max(c.values["dem"]["np"] if isinstance(c.values["dem"]["np"], int) else 1 for c in cases)
+        jobs = max(1, min(len(cases), (os.cpu_count() or 1) // max(1, ranks)))
+    else:
+        jobs = _int("jobs", args.jobs, "an integer >= 1")
+    results = run_dem_cases(cases, outs, jobs=jobs, progress=args.progress, overwrite=args.overwrite)
+    status = 0
+    for out, res in zip(outs, results):
+        if isinstance(res, InputError):
+            raise res
+        if isinstance(res, Exception):
+            print(f"grainflow dem: {out}: failed: {res}", file=sys.stderr)
+            status = 1
+            continue
+        result, cmp = res
+        print(f"== {out}")
+        print(result.summary())
+        if cmp is not None:
+            print(cmp.summary())
+        print(f"wrote {out}/ (dem.nc, series.png" + (", compare.png, table.csv, profiles.csv" if cmp else "") + ")")
+    return status
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
@@ -422,6 +480,8 @@ def main(argv=None) -> int:
                 print(path)
         elif args.command == "run":
             return _run_case(args)
+        elif args.command == "dem":
+            return _run_dem(args)
         elif args.command == "paper":
             from .plots import paper_figures
 
@@ -450,6 +510,8 @@ def main(argv=None) -> int:
         hint = ""
         if args.command in ("sweep", "map"):
             hint = "; finished chunks are kept: run the same command again to resume"
+        elif args.command == "dem":
+            hint = "; finished segments are kept: run the same command again to resume from the last restart file"
         elif args.command == "transient" or (args.command == "run" and getattr(args, "case", None)):
             hint = "; the last checkpoint is kept: run the same command again to resume"
         print(f"grainflow {args.command}: interrupted{hint}", file=sys.stderr)

@@ -26,8 +26,8 @@ from ..errors import InputError
 #: solid fraction of the model's density law rho = m/(s + d)^D at s = 0, by dimension D:
 #: the square cell (pi/4) for disks and the cubic cell (pi/6) for spheres
 CELL_PACKING = {2: math.pi / 4, 3: math.pi / 6}
-#: densest start the lattice writer can place without overlaps (hexagonal / simple cubic at 1.015 d)
-MAX_START_FRACTION = {2: 0.88, 3: 0.50}
+#: densest start the lattice writer can place without overlaps (hexagonal / fcc at 1.015 d, less the walls)
+MAX_START_FRACTION = {2: 0.8, 3: 0.5}
 
 
 def _number(name, value, allowed, ok, integer=False):
@@ -53,7 +53,7 @@ class DemChannel:
         Normal restitution of a grain against a wall grain (the model's e_w), in (0, 1].
     solid_fraction : float
         Mean solid fraction ν̄ = N v_grain/(L h [D]) of the flowing grains (area fraction
-        for disks), in (0, 0.88] for disks and (0, 0.5] for spheres (the start lattice).
+        for disks), in (0, 0.8] for disks and (0, 0.5] for spheres (the start lattice).
     dimension : int
         2 (disks, the default) or 3 (a slab of spheres, periodic in depth).
     length : float

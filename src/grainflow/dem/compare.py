@@ -6,7 +6,9 @@ v̄), and the solid fraction ν. The model side is the steady solution of the ca
 :class:`~grainflow.ChannelProblem` — once with the case's constants (the paper's t = q =
 r = a = b = 1 unless the case says otherwise), once with constants fitted to the DEM's U
 and T = V²/3 profiles by :func:`grainflow.fitting.fit_constants` (the slip length among
-them: the DEM's rough walls slip, the paper's walls do not). The model's ν follows its own
+them: the DEM's rough walls slip, the paper's walls do not). U, V and ν do not depend on t;
+the wall pressure is proportional to it, so t is then set from the measured wall pressure
+(the fitted row matches P by construction). The model's ν follows its own
 density law in D dimensions, ν = ν_cell (1 + s/d)^(−D), ν_cell = π/4 (disks) or π/6.
 
 The table compares, for the DEM and both model curves, with the same definitions
@@ -18,7 +20,7 @@ centre-line velocity U(1/2).
 from __future__ import annotations
 
 import csv
-import math
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -122,6 +124,15 @@ def compare(result: DemResult, problem: ChannelProblem, fit_names=DEFAULT_FIT) -
     if fit_names:
         try:
             fit = fit_constants(problem, profile_data(result), fit_names)
+            if "t" not in fit_names:
+                # U, V and nu do not depend on t, the wall pressure is proportional to it: the measured
+                # pressure fixes t (so the fitted row matches P by construction)
+                p_model = solve_steady(fit.problem, n_points=3).scalars["pressure"]
+                t_fit = fit.problem.t * s["wall_pressure"] / p_model
+                fit = dataclasses.replace(fit, problem=dataclasses.replace(fit.problem, t=t_fit),
+                                          names=fit.names + ("t",), values={**fit.values, "t": t_fit},
+                                          standard_errors={**fit.standard_errors, "t": t_fit * s["wall_pressure_err"]
+                                                           / s["wall_pressure"]})
             rows["model (fitted)"] = _row(fit.problem, result.channel.dimension)
         except (SolverError, InputError, ValueError) as exc:
             err = str(exc)

@@ -111,7 +111,7 @@ def wall_positions(channel: DemChannel) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _lattice(channel: DemChannel, spacing: float) -> np.ndarray:
-    """Sites of a hexagonal (2D) or simple cubic (3D) lattice inside the channel, at least ``spacing`` apart."""
+    """Sites of a hexagonal (2D) or face-centred cubic (3D) lattice inside the channel, at least ``spacing`` apart."""
     y0, y1 = 1.01, channel.width + 1.0 - 1.01  # a flowing grain clears the wall grains' tops
     L = channel.box_length
     nx = int(L // spacing)
@@ -126,14 +126,23 @@ def _lattice(channel: DemChannel, spacing: float) -> np.ndarray:
             x = (np.arange(nx) + 0.5 * (j % 2)) * sx
             rows.append(np.column_stack([x, np.full(nx, y0 + j * dy), np.zeros(nx)]))
         return np.vstack(rows)
-    ny = int((y1 - y0) // spacing) + 1
+    # 3D: close-packed (x, z) layers stacked ABC in y, stretched to the periodic box (which only
+    # moves neighbours apart); an even number of rows in z keeps the offset rows alternating across the wrap
     D = channel.box_depth
-    nz = int(D // spacing)
-    if nz < 1:
+    nz = int(D // (spacing * math.sqrt(3) / 2))
+    nz -= nz % 2
+    if nz < 2:
         return np.empty((0, 3))
-    x, y, z = np.meshgrid(np.arange(nx) * sx, y0 + np.arange(ny) * spacing, (np.arange(nz) + 0.5) * (D / nz),
-                          indexing="ij")
-    return np.column_stack([x.ravel(), y.ravel(), z.ravel()])
+    sz = D / nz
+    dy = spacing * math.sqrt(2.0 / 3.0)
+    ny = int((y1 - y0) // dy) + 1
+    layers = []
+    for j in range(ny):
+        iz = np.arange(nz)
+        x = (np.arange(nx)[:, None] + 0.5 * (iz[None, :] % 2) + 0.5 * (j % 3)) * sx
+        z = (iz[None, :] + (j % 3) / 3.0) * sz + 0 * x
+        layers.append(np.column_stack([(x % L).ravel(), np.full(x.size, y0 + j * dy), (z % D).ravel()]))
+    return np.vstack(layers)
 
 
 def start_configuration(channel: DemChannel, numerics: DemNumerics):

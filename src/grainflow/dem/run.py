@@ -223,8 +223,10 @@ class DemRun:
                 series = self._series()
                 if not averaging:
                     state, diag = self._judge(series)
-                    if bar is not None:
-                        bar.set_postfix_str(f"u={diag['mean_velocity']:.3g} load={diag['load']:.3f} {state}")
+                    if bar is not None:  # the last segment's means: the window may not be full yet
+                        last = series["time"] > series["time"][-1] - n.segment
+                        bar.set_postfix_str(f"u={np.mean(series['mean_velocity'][last]):.3g} "
+                                            f"load={np.mean(series['load'][last]):.3f} {state}")
                     if state == "steady":
                         st["steady_time"] = float(series["time"][-1])
                     elif state in ("free_fall", "jammed"):
