@@ -261,3 +261,28 @@ def test_bad_dem_input_names_the_key(key, value, name):
     case = Case.from_mapping({}, [f"{key}={value}"])
     with pytest.raises(InputError, match=re.escape(name)):
         dem_setup(case)
+
+
+@pytest.mark.parametrize("argv,flag", [
+    (["dem.wall_gap=2"], "dem.wall_gap"), (["dem.dimension=1"], "dem.dimension"), (["--np", "0"], "dem.np"),
+    (["--np", "x"], "np"), (["--jobs", "0"], "jobs"), (["dem.fit=q,zz"], "dem.fit"),
+    (["channel.gamma=1.2"], "channel.gamma"), (["dem.average_time=-1"], "dem.average_time"),
+    (["dem.bogus=1"], "dem.bogus"), (["channel.delta=0.5"], "channel.delta"),
+])
+def test_dem_cli_bad_input_is_one_line_exit_2(argv, flag, capsys, tmp_path, monkeypatch):
+    from grainflow.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["dem", *argv, "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and flag in err and "Traceback" not in err
+
+
+def test_dem_without_lammps_says_how_to_get_it(capsys, tmp_path, monkeypatch):
+    from grainflow.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("GRAINFLOW_LAMMPS", str(tmp_path / "no-such-lmp"))
+    assert main(["dem", "channel.delta=0.1", "--no-progress"]) == 1
+    err = capsys.readouterr().err
+    assert "does not run" in err and len(err.strip().splitlines()) == 1

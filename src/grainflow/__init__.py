@@ -12,7 +12,7 @@ from .problem import ChannelProblem
 from .solution import PROFILES, SCALARS, ChannelSolution, solve, solve_steady
 from .steady import DEFAULT_METHOD, METHODS, PrincipalMode
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 __all__ = [
     "ChannelProblem",

@@ -51,9 +51,14 @@ def dem_setup(case):
             nu = float(case.values["si"]["solid_fraction"])
         else:
             nu = CELL_PACKING[dim] * (1.0 - base.free_space)
+    width = 1.0 / base.delta
+    if not 3 <= width <= 2000:
+        if si:
+            raise InputError("si.channel_width", "3 to 2000 grain diameters for a DEM run", case.values["si"]["channel_width"])
+        raise InputError("channel.delta", "in [5e-4, 1/3] for a DEM run (1/delta = 3 to 2000 grains across)", base.delta)
     right = case.values["wall_right"]["restitution"]
     try:
-        channel = DemChannel(width=1.0 / base.delta, restitution=eps, wall_restitution=base.wall_restitution,
+        channel = DemChannel(width=width, restitution=eps, wall_restitution=base.wall_restitution,
                              wall_restitution_right=right, solid_fraction=nu, dimension=dim, length=d["length"],
                              depth=d["depth"], wall_gap=d["wall_gap"], friction=d["friction"],
                              stiffness=d["stiffness"])
