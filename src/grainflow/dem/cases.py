@@ -104,7 +104,7 @@ def run_dem_case(case, out=None, *, progress=True, overwrite=False, label=None, 
             f = cmp.fit
             (out / "fit.json").write_text(json.dumps({"values": f.values, "standard_errors": {
                 k: (None if math.isnan(v) else v) for k, v in f.standard_errors.items()}, "reduced_chi2": f.reduced_chi2,
-                "unidentifiable": f.unidentifiable}, indent=1))
+                "unidentifiable": f.unidentifiable, "at_bounds": cmp.fit_at_bounds}, indent=1))
         text.append(cmp.summary())
     (out / "summary.txt").write_text("\n".join(text) + "\n")
     return result, cmp

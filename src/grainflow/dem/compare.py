@@ -100,10 +100,21 @@ class Comparison:
                 w.writerow([name, *(repr(float(row[c])) for c in TABLE_COLUMNS)])
         return path
 
+    @property
+    def fit_at_bounds(self) -> list:
+        """Fitted constants stopped at a bound of the fit (1e-3 or 1e3): the data push them further."""
+        if self.fit is None:
+            return []
+        return [n for n in self.fit.names if n not in ("wall_restitution", "t")
+                and (self.fit.values[n] <= 1e-3 * (1 + 1e-6) or self.fit.values[n] >= 1e3 * (1 - 1e-6))]
+
     def summary(self) -> str:
         lines = [self.table_markdown()]
         if self.fit is not None:
             lines.append(self.fit.summary())
+            for n in self.fit_at_bounds:
+                lines.append(f"  {n} stopped at a bound of the fit ({self.fit.values[n]:.3g}): its error bar means "
+                             "nothing; the data want it further")
         elif self.fit_error:
             lines.append(f"no fit: {self.fit_error}")
         return "\n".join(lines)
