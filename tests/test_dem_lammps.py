@@ -5,7 +5,6 @@ Skipped with the reason when no LAMMPS with the GRANULAR package is found
 """
 
 import json
-import math
 import signal
 import subprocess
 import sys

@@ -68,7 +68,7 @@ def dem_setup(case):
     return channel, numerics, base
 
 
-def run_dem_case(case, out=None, *, progress=True, overwrite=False, label=None, lammps=None):
+def run_dem_case(case, out=None, *, progress=True, overwrite=False, label=None, lammps=None, position=None):
     """Run a case's DEM (resuming its folder), compare with the model and write every output.
 
     Writes into ``out`` (default ``dem.out``): ``dem.nc`` (profiles, series, scalars), ``profiles.csv``
@@ -88,7 +88,7 @@ def run_dem_case(case, out=None, *, progress=True, overwrite=False, label=None, 
     out.mkdir(parents=True, exist_ok=True)
     (out / "case.toml").write_text(case.to_toml())
     result = run_dem(channel, numerics, out / "lammps", progress=progress, overwrite=overwrite,
-                     label=label or out.name, lammps=lammps)
+                     label=label or out.name, lammps=lammps, position=position)
     ds = result.to_dataset()
     ds.to_netcdf(out / "dem.nc")
     plot_series(result, out / "series.png")
@@ -134,7 +134,8 @@ def run_dem_cases(cases, outs, *, jobs=1, progress=True, overwrite=False):
 
     def one(i):
         try:
-            return run_dem_case(cases[i], outs[i], progress=progress, overwrite=overwrite, label=Path(outs[i]).name)
+            return run_dem_case(cases[i], outs[i], progress=progress, overwrite=overwrite, label=Path(outs[i]).name,
+                                position=i if len(cases) > 1 else None)
         except (SolverError, InputError, OSError) as exc:
             return exc
 

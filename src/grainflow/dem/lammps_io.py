@@ -226,7 +226,7 @@ def input_script(channel: DemChannel, numerics: DemNumerics, segment: int, *, av
              "units lj", f"dimension {dim}", "atom_style sphere", "boundary p f p", "newton off",
              "comm_modify vel yes"]
     if segment == 0:
-        lines += ["read_data data.grains", f"set type * mass 1.0"]
+        lines += ["read_data data.grains", "set type * mass 1.0"]
     else:
         lines += [f"read_restart restart.{segment - 1}"]
     lines += [f"group flow type {FLOW}", f"group wall_lo type {WALL_LO}", f"group wall_hi type {WALL_HI}",

@@ -201,7 +201,7 @@ class DemRun:
             old.unlink()
 
     # ---- the run -----------------------------------------------------------------------------
-    def run(self, progress=True, label="dem") -> DemResult:
+    def run(self, progress=True, label="dem", position=None) -> DemResult:
         """Run (or resume) to an outcome and return the result."""
         st, n = self.state, self.numerics
         if st["outcome"] is None and self.lammps is None:
@@ -212,7 +212,7 @@ class DemRun:
 
             total = n.t_max + n.average_time
             bar = tqdm(total=round(total), initial=min(round(self.time), round(total)), unit="tau", desc=label,
-                       dynamic_ncols=True, leave=True)
+                       dynamic_ncols=True, leave=True, position=position)
         try:
             while st["outcome"] is None:
                 averaging = st["steady_time"] is not None
@@ -274,10 +274,20 @@ class DemRun:
             scalars["mean_velocity_h"] = scalars["mean_velocity"] / math.sqrt(h)
             scalars["wall_pressure"] = scalars["wall_pressure"] / (rho_bar * h)
             scalars["wall_pressure_err"] = scalars["wall_pressure_err"] / (rho_bar * h)
-            drift = abs(analysis.linear_drift(ts, series["mean_velocity"][avg])) / abs(scalars["mean_velocity"])
-            scalars["averaging_velocity_drift"] = drift
-            if drift > n.drift_tolerance:
-                warnings.append(f"the mean velocity drifted by {drift:.2%} during the averaging "
+            # drift across the averaging, with its error from the scatter of the block means about the line:
+            # a wandering mean velocity (long-lived fluctuations of a small system) is not a trend
+            ub = series["mean_velocity"][avg][: nblk * per_block].reshape(nblk, per_block).mean(axis=1)
+            tb = ts[: nblk * per_block].reshape(nblk, per_block).mean(axis=1)
+            span = ts[-1] - ts[0]
+            ubar = abs(scalars["mean_velocity"])
+            if nblk >= 4:
+                coef, cov = np.polyfit(tb, ub, 1, cov=True)
+                drift, drift_err = abs(coef[0]) * span / ubar, math.sqrt(cov[0, 0]) * span / ubar
+            else:
+                drift, drift_err = abs(analysis.linear_drift(ts, series["mean_velocity"][avg])) / ubar, math.nan
+            scalars["averaging_velocity_drift"], scalars["averaging_velocity_drift_err"] = drift, drift_err
+            if drift > n.drift_tolerance and not drift < 3 * drift_err:
+                warnings.append(f"the mean velocity drifted by {drift:.2%} +- {drift_err:.1%} during the averaging "
                                 f"(tolerance {n.drift_tolerance:.0%}): not quite steady")
             if abs(scalars["load"] - 1) > max(n.balance_tolerance, 3 * scalars["load_err"]):
                 warnings.append(f"wall shear force / weight = {scalars['load']:.3f} over the averaging")
@@ -305,7 +315,7 @@ class DemRun:
                          scalars=scalars, warnings=warnings, path=self.path)
 
     def _profiles(self) -> dict:
-        ch, n = self.channel, self.numerics
+        ch = self.channel
         parts = [parse_profile(self.path / f"profile.{s['index']}.txt") for s in self.state["segments"]
                  if s["averaging"]]
         prof = {k: (parts[0][k] if k == "coord" else np.concatenate([p[k] for p in parts])) for k in parts[0]}
@@ -329,7 +339,7 @@ PLUG_THRESHOLD = 0.1
 
 
 def run_dem(channel: DemChannel, numerics: DemNumerics | None = None, path="dem", *, progress=True,
-            overwrite=False, lammps: Lammps | None = None, label="dem") -> DemResult:
+            overwrite=False, lammps: Lammps | None = None, label="dem", position=None) -> DemResult:
     """Run (or resume) one DEM channel in the folder ``path`` and analyse it (module docstring)."""
     run = DemRun(channel, numerics or DemNumerics(), path, lammps=lammps, overwrite=overwrite)
-    return run.run(progress=progress, label=label)
+    return run.run(progress=progress, label=label, position=position)
