@@ -15,12 +15,18 @@ supplies only the model constants. Channel and wall values may be lists or range
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from .dem.channel import DEFAULT_FIT, DemChannel, DemNumerics
 from .errors import InputError
+
+#: defaults of the [dem] section: those of the DEM's own problem and numerics objects
+_DEM = {f.name: f.default for cls in (DemChannel, DemNumerics) for f in dataclasses.fields(cls)
+        if f.default is not dataclasses.MISSING}
 
 #: section -> key -> (default, description); None: not set
 SCHEMA = {
@@ -74,28 +80,28 @@ SCHEMA = {
         "checkpoint_every": (30.0, "seconds of wall time between checkpoints (also written at every snapshot)"),
     },
     "dem": {
-        "dimension": (2, "2: disks (fast default) or 3: a slab of spheres periodic in depth (`grainflow dem`)"),
-        "length": (40.0, "periodic length along the flow, in grain diameters"),
-        "depth": (6.0, "slab depth of a 3D run, in grain diameters"),
-        "wall_gap": (0.6, "gap between neighbouring frozen wall grains, in grain diameters, in [0, 0.9] (roughness)"),
-        "friction": (0.0, "Coulomb friction coefficient of the contacts (0: frictionless)"),
+        "dimension": (_DEM["dimension"], "2: disks (fast default) or 3: a slab of spheres periodic in depth (`grainflow dem`)"),
+        "length": (_DEM["length"], "periodic length along the flow, in grain diameters"),
+        "depth": (_DEM["depth"], "slab depth of a 3D run, in grain diameters"),
+        "wall_gap": (_DEM["wall_gap"], "gap between neighbouring frozen wall grains, in grain diameters, in [0, 0.9] (roughness)"),
+        "friction": (_DEM["friction"], "Coulomb friction coefficient of the contacts (0: frictionless)"),
         "solid_fraction": (None, "mean solid fraction of the DEM (default: (pi/4 or pi/6) (1 - Delta H), the model's "
                                  "density law in 2 or 3 dimensions; si.solid_fraction for a 3D si case)"),
-        "stiffness": (2.0e5, "Hookean normal stiffness k_n in m g / d"),
-        "steps_per_contact": (50, "time steps per binary contact"),
-        "initial_temperature": (1.0, "hot start: granular temperature per component, units g d"),
-        "seed": (1, "random seed of the start"),
-        "t_max": (2000.0, "longest development time before the run is called unsteady, units sqrt(d/g)"),
-        "segment": (25.0, "simulated time between restart files and steady-state checks, units sqrt(d/g)"),
-        "window": (100.0, "steady-state window, units sqrt(d/g)"),
-        "drift_tolerance": (0.03, "steady: mean velocity drifts less than this fraction over the window"),
-        "balance_tolerance": (0.05, "steady: wall shear force = weight within this fraction over the window"),
-        "average_time": (200.0, "averaging time after the steady state is found, units sqrt(d/g)"),
-        "block_time": (10.0, "averaging block length (error bars), units sqrt(d/g)"),
-        "sample_interval": (0.05, "time between samples, units sqrt(d/g)"),
-        "bin_width": (1.0, "bin width across the channel, grain diameters"),
-        "np": (1, "MPI ranks per run"),
-        "fit": ("q,r,b,a,slip_length", "model constants fitted to the DEM profiles (comma-separated, or none)"),
+        "stiffness": (_DEM["stiffness"], "Hookean normal stiffness k_n in m g / d"),
+        "steps_per_contact": (_DEM["steps_per_contact"], "time steps per binary contact"),
+        "initial_temperature": (_DEM["initial_temperature"], "hot start: granular temperature per component, units g d"),
+        "seed": (_DEM["seed"], "random seed of the start"),
+        "t_max": (_DEM["t_max"], "longest development time before the run is called unsteady, units sqrt(d/g)"),
+        "segment": (_DEM["segment"], "simulated time between restart files and steady-state checks, units sqrt(d/g)"),
+        "window": (_DEM["window"], "steady-state window, units sqrt(d/g)"),
+        "drift_tolerance": (_DEM["drift_tolerance"], "steady: mean velocity drifts less than this fraction over the window"),
+        "balance_tolerance": (_DEM["balance_tolerance"], "steady: wall shear force = weight within this fraction over the window"),
+        "average_time": (_DEM["average_time"], "averaging time after the steady state is found, units sqrt(d/g)"),
+        "block_time": (_DEM["block_time"], "averaging block length (error bars), units sqrt(d/g)"),
+        "sample_interval": (_DEM["sample_interval"], "time between samples, units sqrt(d/g)"),
+        "bin_width": (_DEM["bin_width"], "bin width across the channel, grain diameters"),
+        "np": (_DEM["mpi_ranks"], "MPI ranks per run"),
+        "fit": (",".join(DEFAULT_FIT), "model constants fitted to the DEM profiles (comma-separated, or none)"),
         "out": ("dem.out", "output folder: dem.nc, profiles.csv, compare.png, series.png, table.csv, LAMMPS files"),
     },
     "output": {

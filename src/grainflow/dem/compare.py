@@ -31,10 +31,9 @@ from ..fitting import FITTABLE, FitResult, ProfileData, fit_constants
 from ..problem import ChannelProblem
 from ..solution import solve_steady
 from .analysis import band_and_plug
-from .channel import CELL_PACKING
+from .channel import CELL_PACKING, DEFAULT_FIT
 from .run import PLUG_THRESHOLD, DemResult
 
-DEFAULT_FIT = ("q", "r", "b", "a", "slip_length")
 TABLE_COLUMNS = ("shear_band_thickness_grains", "plug_fraction", "slip_velocity", "centre_velocity",
                  "mean_velocity", "wall_pressure")
 
