@@ -246,7 +246,7 @@ class Case:
     def sweep_spec(self):
         from .sweep import SweepSpec
 
-        c, w, n = self.values["channel"], self.values["wall"], self.values["numerics"]
+        w, n = self.values["wall"], self.values["numerics"]
         if any(v is not None for v in self.values["wall_right"].values()) or w["slip_length"] != 0:
             raise InputError("wall_right", "absent in a sweep (sweeps cover equal walls without slip)", "given")
         params = {name: self.values[s][k] for (s, k), name in SWEEPABLE.items()}
