@@ -4,7 +4,9 @@ Skipped with the reason when no LAMMPS with the GRANULAR package is found
 (``pip install "lammps[mpi]"``, which the project's dependencies install on Linux).
 """
 
+import dataclasses
 import json
+import math
 import signal
 import subprocess
 import sys
@@ -133,11 +135,28 @@ def test_profiles_add_up_to_the_global_means(ci_run):
 
 
 def test_fit_improves_on_the_case_constants(ci_run):
+    """chi2 of the fitted constants, recomputed here from profiles.csv, is far below the case constants' chi2."""
+    from grainflow.case import Case
+    from grainflow.fitting import _observables
+
     _, out = ci_run
     fit = json.loads((out / "fit.json").read_text())
-    assert fit["reduced_chi2"] < 20
     prof = pd.read_csv(out / "profiles.csv")
     assert prof["y"].between(0, 1).all() and len(prof) >= 10
+    case_problem = Case.load(out / "case.toml").problem()
+    fitted = dataclasses.replace(case_problem, **{k: v for k, v in fit["values"].items() if k != "b"},
+                                 gamma=case_problem.gamma * fit["values"]["b"])
+
+    def chi2(problem):
+        m = _observables(problem, prof["y"].to_numpy(), math.pi / 6)
+        total = 0.0
+        for k in ("flow_velocity", "granular_temperature"):
+            err = np.maximum(prof[k + "_err"].to_numpy(), 0.01 * np.abs(prof[k]).max())
+            total += np.sum(((m[k] - prof[k].to_numpy()) / err) ** 2)
+        return total
+
+    assert chi2(fitted) < chi2(case_problem) / 10
+    assert fit["reduced_chi2"] < 20
 
 
 def _state(out):

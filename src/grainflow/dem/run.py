@@ -229,6 +229,9 @@ class DemRun:
                                             f"load={np.mean(series['load'][last]):.3f} {state}")
                     if state == "steady":
                         st["steady_time"] = float(series["time"][-1])
+                        if bar is not None:  # what is left is the averaging
+                            bar.total = round(self.time + n.average_time)
+                            bar.refresh()
                     elif state in ("free_fall", "jammed"):
                         st["outcome"] = state
                     elif self.time >= n.t_max:
