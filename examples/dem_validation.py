@@ -8,9 +8,10 @@ Usage::
     python examples/dem_validation.py runs/set1/hot runs/set2/plug runs/set2/friction runs/slab3d \\
         runs/set1/freefall --figures docs/figures/dem
 
-Prints one markdown table of the DEM against the model for every steady run, the fitted constants,
-and one line for each run that did not become steady; copies each run's compare.png (or series.png)
-to the figures folder as <run name>.png.
+Prints markdown tables of the DEM against the model for every steady run, the fitted constants,
+the start-up rise times, and one line for each run that did not become steady; copies each run's
+compare.png (or series.png) to the figures folder as <run name>.png, and the series figure of a
+steady run as <run name>-series.png.
 """
 
 from __future__ import annotations
@@ -29,13 +30,15 @@ def main():
     ap.add_argument("runs", nargs="+", help="output folders of grainflow dem")
     ap.add_argument("--figures", help="copy each run's figure here as <name>.png")
     args = ap.parse_args()
-    rows, fits, others = [], [], []
+    rows, fits, others, rises = [], [], [], []
     for run in map(Path, args.runs):
         ds = xr.open_dataset(run / "dem.nc")
         name = run.name
         a = ds.attrs
+        right = a["channel_wall_restitution_right"]
+        ew = f"{a['channel_wall_restitution']:.3g}" + (f"/{right:.3g}" if right not in (-1, None) else "")
         desc = (f"{'2D' if a['channel_dimension'] == 2 else '3D'}, h = {a['channel_width']:g} d, e = "
-                f"{a['channel_restitution']:.3g}, e_w = {a['channel_wall_restitution']:.3g}, gap "
+                f"{a['channel_restitution']:.3g}, e_w = {ew}, gap "
                 f"{a['channel_wall_gap']:g} d, μ = {a['channel_friction']:g}, ν̄ = {a['channel_solid_fraction']:.3g}")
         if args.figures:
             Path(args.figures).mkdir(parents=True, exist_ok=True)
@@ -54,6 +57,11 @@ def main():
                          for k, v in fit["values"].items())
         fits.append(f"| {name} | {desc} | {a['steady_time']:.0f} | {a['load']:.4f} ± {a['load_err']:.2g} | {vals} | "
                     f"{fit['reduced_chi2']:.3g} |")
+        if fit.get("rise_time_dem") is not None:
+            rises.append(f"| {name} | {fit['rise_time_dem']:.3g} | {fit['rise_time_model']:.3g} | "
+                         f"{fit['rise_time_model'] / fit['rise_time_dem'] - 1:+.1%} |")
+            if args.figures:
+                shutil.copy(run / "series.png", Path(args.figures) / f"{name}-series.png")
     print("| run | source | band (d) | plug fraction | slip U(0) | centre U(1/2) | mean U | wall P |")
     print("|---|---|---|---|---|---|---|---|")
     print("\n".join(rows))
@@ -61,6 +69,10 @@ def main():
     print("| run | channel | steady from (√(d/g)) | load | fitted constants (* at a bound) | reduced χ² |")
     print("|---|---|---|---|---|---|")
     print("\n".join(fits))
+    print()
+    print("| run | DEM rise time (√(d/g)) | fitted model, same start | difference |")
+    print("|---|---|---|---|")
+    print("\n".join(rises))
     print()
     print("\n".join(others))
 

@@ -286,3 +286,14 @@ def test_dem_without_lammps_says_how_to_get_it(capsys, tmp_path, monkeypatch):
     assert main(["dem", "channel.delta=0.1", "--no-progress"]) == 1
     err = capsys.readouterr().err
     assert "does not run" in err and len(err.strip().splitlines()) == 1
+
+
+def test_rise_time_of_an_exponential_approach():
+    from grainflow.dem.compare import rise_time
+
+    t = np.linspace(0, 50, 5001)
+    u = 7.0 * (1 - np.exp(-t / 4.0))
+    assert rise_time(t, u, 7.0) == pytest.approx(4.0 * math.log(10), rel=1e-5)
+    noisy = u + 0.02 * np.random.default_rng(0).standard_normal(t.size)
+    assert rise_time(t, noisy, 7.0, smoothing=1.0) == pytest.approx(4.0 * math.log(10), rel=0.02)
+    assert math.isnan(rise_time(t, u, 9.0))

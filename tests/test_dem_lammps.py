@@ -159,6 +159,15 @@ def test_fit_improves_on_the_case_constants(ci_run):
     assert fit["reduced_chi2"] < 20
 
 
+def test_fitted_model_predicts_the_start_up(ci_run):
+    """The fit saw only steady profiles; from the DEM's start the model rises like the DEM (units converted)."""
+    _, out = ci_run
+    fit = json.loads((out / "fit.json").read_text())
+    dem, model = fit["rise_time_dem"], fit["rise_time_model"]
+    assert math.isfinite(dem) and math.isfinite(model)
+    assert model == pytest.approx(dem, rel=0.25)
+
+
 def _state(out):
     try:
         return json.loads((out / "lammps" / "state.json").read_text())

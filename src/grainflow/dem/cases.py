@@ -91,20 +91,25 @@ def run_dem_case(case, out=None, *, progress=True, overwrite=False, label=None, 
                      label=label or out.name, lammps=lammps, position=position)
     ds = result.to_dataset()
     ds.to_netcdf(out / "dem.nc")
-    plot_series(result, out / "series.png")
     cmp = None
     text = [result.summary()]
-    if result.outcome == "steady":
+    if result.outcome != "steady":
+        plot_series(result, out / "series.png")
+    else:
         _write_profiles_csv(result, out / "profiles.csv")
         cmp = compare(result, problem, fit_names)
         plot_comparison(cmp, out / "compare.png")
+        plot_series(result, out / "series.png", cmp.startup)
         cmp.write_table(out / "table.csv")
         (out / "table.md").write_text(cmp.table_markdown() + "\n")
         if cmp.fit is not None:
             f = cmp.fit
             (out / "fit.json").write_text(json.dumps({"values": f.values, "standard_errors": {
                 k: (None if math.isnan(v) else v) for k, v in f.standard_errors.items()}, "reduced_chi2": f.reduced_chi2,
-                "unidentifiable": f.unidentifiable, "at_bounds": cmp.fit_at_bounds}, indent=1))
+                "unidentifiable": f.unidentifiable, "at_bounds": cmp.fit_at_bounds,
+                "rise_time_dem": None if cmp.startup is None else cmp.startup["rise_time_dem"],
+                "rise_time_model": None if cmp.startup is None else cmp.startup["rise_time_model"]},
+                indent=1))
         text.append(cmp.summary())
     (out / "summary.txt").write_text("\n".join(text) + "\n")
     return result, cmp

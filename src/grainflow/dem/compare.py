@@ -20,6 +20,7 @@ centre-line velocity U(1/2).
 from __future__ import annotations
 
 import csv
+import math
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
@@ -73,15 +74,63 @@ def profile_data(result: DemResult) -> ProfileData:
                        errors={"flow_velocity": floor(ue, u), "granular_temperature": floor(temp_err, temp)})
 
 
+def rise_time(time, velocity, steady_value, fraction=0.9, smoothing=0.0):
+    """First time at which ``velocity`` (smoothed by a running mean over ``smoothing``) reaches
+    ``fraction`` of ``steady_value`` (linear interpolation); NaN if it never does. A first crossing,
+    so the slow wandering of a small system's mean after it does not enter."""
+    t, u = np.asarray(time, float), np.asarray(velocity, float)
+    if smoothing > 0 and len(t) > 1:
+        w = max(1, int(round(smoothing / (t[1] - t[0]))))
+        if w > 1:
+            u = np.convolve(u, np.ones(w) / w, mode="valid")
+            t = t[w - 1:] - 0.5 * (w - 1) * (t[1] - t[0])  # the centre of each window
+    target = fraction * steady_value
+    above = np.nonzero(u >= target)[0]
+    if len(above) == 0:
+        return math.nan
+    k = int(above[0])
+    if k == 0:
+        return float(t[0])
+    return float(t[k - 1] + (target - u[k - 1]) * (t[k] - t[k - 1]) / (u[k] - u[k - 1]))
+
+
+def startup(result: DemResult, problem: ChannelProblem) -> dict:
+    r"""The model's start-up from the DEM's start, against the DEM's own.
+
+    The transient model (:func:`grainflow.transient.solve_transient`) starts from rest with the
+    uniform V of the DEM's hot start, :math:`V_0 = \sqrt{D\,T_0/h}` (D components of variance
+    T_0), and runs over the DEM's development time; times and velocities are converted to the
+    DEM's units (t = τ√h, u = U√h). Rise times: when the mean velocity (the DEM's smoothed over
+    2 √(d/g)) first reaches 90 % of its own steady value.
+    """
+    from ..transient import solve_transient
+
+    ch, num = result.channel, result.numerics
+    h = ch.width
+    v0 = math.sqrt(ch.dimension * num.initial_temperature / h)
+    t_dem = result.series["time"]
+    run = solve_transient(problem, float(t_dem[-1] / math.sqrt(h)), initial="rest", initial_thermal_velocity=v0,
+                          stop_at_steady=False, output_times=[0.0])
+    t_model = run.series["time"] * math.sqrt(h)
+    u_model = run.series["mean_flow_velocity"] * math.sqrt(h)
+    steady_dem = result.scalars["mean_velocity"]
+    steady_model = float(u_model[-1])
+    return {"time": t_model, "mean_velocity": u_model,
+            "rise_time_dem": rise_time(t_dem, result.series["mean_velocity"], steady_dem, smoothing=2.0),
+            "rise_time_model": rise_time(t_model, u_model, steady_model)}
+
+
 @dataclass(frozen=True)
 class Comparison:
-    """DEM and model side by side: the table rows, the fit, the model curves."""
+    """DEM and model side by side: the table rows, the fit, the model curves, the start-up."""
 
     result: DemResult
     problem: ChannelProblem
     rows: dict
     fit: FitResult | None
     fit_error: str | None
+    startup: dict | None = None
+    startup_error: str | None = None
 
     def table_markdown(self) -> str:
         head = "| | band (d) | plug fraction | slip U(0) | centre U(1/2) | mean U | wall P |"
@@ -116,6 +165,12 @@ class Comparison:
                              "nothing; the data want it further")
         elif self.fit_error:
             lines.append(f"no fit: {self.fit_error}")
+        if self.startup is not None:
+            lines.append(f"start-up (mean velocity at 90 % of its steady value): DEM at t = "
+                         f"{self.startup['rise_time_dem']:.4g} sqrt(d/g), fitted model from the same start at "
+                         f"{self.startup['rise_time_model']:.4g}")
+        elif self.startup_error:
+            lines.append(f"no start-up comparison: {self.startup_error}")
         return "\n".join(lines)
 
 
@@ -146,7 +201,15 @@ def compare(result: DemResult, problem: ChannelProblem, fit_names=DEFAULT_FIT) -
             rows["model (fitted)"] = _row(fit.problem, result.channel.dimension)
         except (SolverError, InputError, ValueError) as exc:
             err = str(exc)
-    return Comparison(result=result, problem=problem, rows=rows, fit=fit, fit_error=err)
+    start, start_err = None, None
+    if fit is not None:
+        # a prediction: the fit saw only the steady profiles, never the start-up
+        try:
+            start = startup(result, fit.problem)
+        except (SolverError, InputError, ValueError) as exc:
+            start_err = str(exc)
+    return Comparison(result=result, problem=problem, rows=rows, fit=fit, fit_error=err, startup=start,
+                      startup_error=start_err)
 
 
 def plot_comparison(cmp: Comparison, path) -> Path:
@@ -180,8 +243,10 @@ def plot_comparison(cmp: Comparison, path) -> Path:
         ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=8, loc="lower center")
     ch = res.channel
+    ew = f"{ch.wall_restitution:g}" + (f" (Y = 0) / {ch.restitution_right:g} (Y = 1)"
+                                        if ch.restitution_right != ch.wall_restitution else "")
     title = (f"{'disks' if dim == 2 else 'spheres'}: h = {ch.width:g} d, e = {ch.restitution:g}, e_w = "
-             f"{ch.wall_restitution:g}, wall gap {ch.wall_gap:g} d, μ = {ch.friction:g}, ν̄ = {ch.solid_fraction:g}, "
+             f"{ew}, wall gap {ch.wall_gap:g} d, μ = {ch.friction:g}, ν̄ = {ch.solid_fraction:g}, "
              f"N = {ch.n_grains}")
     if cmp.fit is not None:
         title += "\nfitted: " + ", ".join(f"{n} = {cmp.fit.values[n]:.3g}" for n in cmp.fit.names)
@@ -192,8 +257,9 @@ def plot_comparison(cmp: Comparison, path) -> Path:
     return path
 
 
-def plot_series(result: DemResult, path) -> Path:
-    """Mean velocity and wall load (shear force / weight) against time, the steady time marked."""
+def plot_series(result: DemResult, path, startup: dict | None = None) -> Path:
+    """Mean velocity and wall load (shear force / weight) against time, the steady time marked;
+    with ``startup`` (:func:`startup`) also the fitted model's start-up from the same start."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -201,7 +267,11 @@ def plot_series(result: DemResult, path) -> Path:
 
     s = result.series
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 5.6), sharex=True, constrained_layout=True)
-    a1.plot(s["time"], s["mean_velocity"], lw=1)
+    a1.plot(s["time"], s["mean_velocity"], lw=1, label="DEM")
+    if startup is not None:
+        a1.plot(startup["time"], startup["mean_velocity"], "k--", lw=1.3,
+                label="model with the fitted constants, from the same start")
+        a1.legend(fontsize=8, loc="lower right")
     a1.set_ylabel("mean velocity ū / sqrt(gd)")
     a2.plot(s["time"], s["load"], lw=0.6, color="C2", alpha=0.6, label="per interval")
     w = max(1, int(len(s["load"]) / 60))
