@@ -124,9 +124,7 @@ _KEY_OF_SI = {k: f"si.{k}" for k in ("grain_diameter", "channel_width", "grain_d
 
 
 def _renamed(exc: InputError, si: bool) -> InputError:
-    key = (_KEY_OF_SI.get(exc.parameter) if si else None) or _KEY_OF.get(exc.parameter, exc.parameter)
-    reason = str(exc).split(f"got {exc.value!r}", 1)[-1].strip().strip("()") if "(" in str(exc) else ""
-    return InputError(key, exc.allowed, exc.value, reason)
+    return exc.renamed((_KEY_OF_SI.get(exc.parameter) if si else None) or _KEY_OF.get(exc.parameter, exc.parameter))
 
 
 def _toml_value(v) -> str:

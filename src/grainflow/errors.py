@@ -25,10 +25,16 @@ class InputError(ValueError):
         self.parameter = parameter
         self.allowed = allowed
         self.value = value
+        self.reason = reason
         msg = f"{parameter} must be {allowed}; got {value!r}"
         if reason:
             msg += f" ({reason})"
         super().__init__(msg)
+
+
+    def renamed(self, parameter: str) -> "InputError":
+        """The same error under another name (e.g. the case key behind an API parameter)."""
+        return InputError(parameter, self.allowed, self.value, self.reason)
 
 
 class SolverError(RuntimeError):

@@ -22,12 +22,9 @@ _NUMERICS = ("steps_per_contact", "initial_temperature", "seed", "t_max", "segme
 
 
 def _renamed(exc: InputError) -> InputError:
-    key = {"np": "dem.np"}.get(exc.parameter)
-    if key is None:
-        key = {"width": "channel.delta", "restitution": "channel.gamma", "wall_restitution": "wall.restitution",
-               "wall_restitution_right": "wall_right.restitution"}.get(exc.parameter, f"dem.{exc.parameter}")
-    reason = str(exc).split(f"got {exc.value!r}", 1)[-1].strip().strip("()") if "(" in str(exc) else ""
-    return InputError(key, exc.allowed, exc.value, reason)
+    """Name the case key behind a DemChannel / DemNumerics parameter."""
+    return exc.renamed({"restitution": "channel.gamma", "wall_restitution": "wall.restitution",
+                        "wall_restitution_right": "wall_right.restitution"}.get(exc.parameter, f"dem.{exc.parameter}"))
 
 
 def dem_setup(case):

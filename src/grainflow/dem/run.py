@@ -267,20 +267,18 @@ class DemRun:
             per_block = max(1, self.schedule.block_steps // self.schedule.series_steps)
             nblk = avg.sum() // per_block
 
-            def blocks(x):
-                x = x[avg][: nblk * per_block].reshape(nblk, per_block).mean(axis=1)
-                return analysis.block_statistics(x)
+            def block_means(x):
+                return x[: nblk * per_block].reshape(nblk, per_block).mean(axis=1)
 
             for key in ("load", "mean_velocity", "wall_pressure"):
-                m, e = blocks(series[key])
+                m, e = analysis.block_statistics(block_means(series[key][avg]))
                 scalars[key], scalars[key + "_err"] = float(m), float(e)
             scalars["mean_velocity_h"] = scalars["mean_velocity"] / math.sqrt(h)
             scalars["wall_pressure"] = scalars["wall_pressure"] / (rho_bar * h)
             scalars["wall_pressure_err"] = scalars["wall_pressure_err"] / (rho_bar * h)
             # drift across the averaging, with its error from the scatter of the block means about the line:
             # a wandering mean velocity (long-lived fluctuations of a small system) is not a trend
-            ub = series["mean_velocity"][avg][: nblk * per_block].reshape(nblk, per_block).mean(axis=1)
-            tb = ts[: nblk * per_block].reshape(nblk, per_block).mean(axis=1)
+            ub, tb = block_means(series["mean_velocity"][avg]), block_means(ts)
             span = ts[-1] - ts[0]
             ubar = abs(scalars["mean_velocity"])
             if nblk >= 4:
