@@ -251,6 +251,12 @@ def test_case_maps_to_the_dem_channel():
     assert ch.width == pytest.approx(30) and ch.restitution == 0.8 and ch.solid_fraction == 0.45
 
 
+def test_zero_si_restitution_names_the_si_key():
+    case = Case.from_mapping({"si": {"enabled": True, "restitution": 0.0, "channel_width": "2 cm"}})
+    with pytest.raises(InputError, match=re.escape("si.restitution")):
+        dem_setup(case)
+
+
 @pytest.mark.parametrize("key,value,name", [("dem.wall_gap", 1.2, "dem.wall_gap"), ("dem.dimension", 4, "dem.dimension"),
                                             ("channel.gamma", 1.0, "channel.gamma"), ("dem.np", 0, "dem.np"),
                                             ("dem.solid_fraction", 0.95, "dem.solid_fraction"),

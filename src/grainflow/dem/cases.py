@@ -21,9 +21,9 @@ _NUMERICS = ("steps_per_contact", "initial_temperature", "seed", "t_max", "segme
              "balance_tolerance", "average_time", "block_time", "sample_interval", "bin_width")
 
 
-def _renamed(exc: InputError) -> InputError:
+def _renamed(exc: InputError, si: bool) -> InputError:
     """Name the case key behind a DemChannel / DemNumerics parameter."""
-    return exc.renamed({"restitution": "channel.gamma", "wall_restitution": "wall.restitution",
+    return exc.renamed({"restitution": "si.restitution" if si else "channel.gamma", "wall_restitution": "wall.restitution",
                         "wall_restitution_right": "wall_right.restitution"}.get(exc.parameter, f"dem.{exc.parameter}"))
 
 
@@ -61,7 +61,7 @@ def dem_setup(case):
                              stiffness=d["stiffness"])
         numerics = DemNumerics(**{k: d[k] for k in _NUMERICS}, mpi_ranks=d["np"])
     except InputError as exc:
-        raise _renamed(exc) from None
+        raise _renamed(exc, si) from None
     return channel, numerics, base
 
 
