@@ -41,24 +41,29 @@ from numba import njit
 
 from ..errors import SolverError
 from . import fast
-from .fast import _density, _magnus
+from .fast import PLUG_KEEP, PLUG_MARGIN, _density, _magnus, _plug_phase_left, _plug_start, _start_slope, prufer_scale
 
 _BIG = 1e120
 
 
 @njit(cache=True)
-def _mesh_to(mesh_mu, beta, spp, x_end):
-    """Nodes from 0 to x_end, one step per 1/spp of local phase at eigenvalue ``mesh_mu``."""
-    cap = int(spp * x_end * (math.sqrt(max(beta, 0.0) + mesh_mu) + (mesh_mu + 1.0) ** (1.0 / 3.0) + 16.0)) + 16
+def _mesh_to(mesh_mu, beta, spp, x_end, x_start):
+    """Nodes from x_start (0, or a point in a deep plug) to x_end, one step per 1/spp of local phase at ``mesh_mu``."""
+    cap = 64 + int(spp * (4.0 * PLUG_KEEP * 0.05 + (x_end - x_start) * (
+        math.sqrt(max(mesh_mu * x_end * x_end - beta, 0.0)) + (mesh_mu + 1.0) ** (1.0 / 3.0) + 16.0)))
     xs = np.empty(cap)
-    xs[0] = 0.0
+    xs[0] = x_start
     n = 1
-    x = 0.0
-    h = 1.0 / (spp * _density(0.0, mesh_mu, beta))
-    while x < x_end and n < cap:
+    x = x_start
+    h = 1.0 / (spp * _density(x_start, mesh_mu, beta))
+    while x < x_end:
         h = 1.0 / (spp * _density(min(x + 0.5 * h, x_end), mesh_mu, beta))
         if x + h > x_end - 1e-3 * h:
             h = x_end - x
+        if n >= xs.size:
+            grown = np.empty(2 * xs.size)
+            grown[:n] = xs[:n]
+            xs = grown
         x = x + h
         xs[n] = x
         n += 1
@@ -67,14 +72,15 @@ def _mesh_to(mesh_mu, beta, spp, x_end):
 
 
 @njit(cache=True)
-def _half(xs, mu, beta, s, store, phi, dphi, logs):
-    """Shoot (phi, phi') = (1, s) and psi = d phi/d s, (0, 1), from x = 0 over the nodes ``xs``.
+def _half(xs, mu, beta, s, k, store, phi, dphi, logs):
+    """Shoot (phi, phi') = (1, s) and psi = d phi/d s, (0, 1), from x = xs[0] = 0 over the nodes ``xs``.
 
+    From xs[0] > 0 (a deep plug) the start is the growing WKB solution instead and s is unused.
     Returns (theta, zeros, log_scale, v, w, dth_dmu_hat, moment_hat, dmoment_ds_hat, psi_end), where
-    v, w are phi, phi' at the end and *_hat quantities are in the scale exp(log_scale)
-    (squared for dth_dmu's integral, which is returned already divided by rho^2).
+    v, w are phi, phi' at the end, theta the Prüfer angle of scale k, and *_hat quantities are in
+    the scale exp(log_scale) (dth_dmu is returned already divided by k^2 phi^2 + phi'^2).
     """
-    v, w, p, q = 1.0, s, 0.0, 1.0
+    v, w, p, q = 1.0, s if xs[0] == 0.0 else _start_slope(xs[0], mu, beta), 0.0, 1.0
     lg = 0.0
     zeros = 0
     integ = 0.0  # int x^2 phi^2
@@ -117,27 +123,59 @@ def _half(xs, mu, beta, s, store, phi, dphi, logs):
         if store:
             phi[i + 1], dphi[i + 1], logs[i + 1] = v, w, lg
     sg = 1.0 if zeros % 2 == 0 else -1.0
-    theta = zeros * math.pi + math.atan2(sg * v, sg * w)
-    return theta, zeros, lg, v, w, integ / (v * v + w * w), mom, momp, p
+    theta = zeros * math.pi + math.atan2(sg * k * v, sg * w)
+    wk = w / k
+    return theta, zeros, lg, v, w, integ / (k * (v * v + wk * wk)), mom, momp, p
 
 
-def _residual(mu, sigma0, s, beta, k0, k1, spp, mesh_mu, jac=True, c0=0.0, c1=0.0):
+@njit(cache=True)
+def _trunc_start(mu, beta):
+    """Start of both halves in a deep plug: the point with PLUG_KEEP of WKB phase left to the turning
+    point (see :func:`grainflow.steady.fast._plug_start`); -1 if the plug is not deep at this mu."""
+    if _plug_phase_left(0.0, mu, beta) < PLUG_KEEP + 20.0:
+        return -1.0
+    xt = math.sqrt(beta / mu)
+    lo, hi = 0.0, xt
+    for _ in range(80):
+        m = 0.5 * (lo + hi)
+        if _plug_phase_left(m, mu, beta) > PLUG_KEEP:
+            lo = m
+        else:
+            hi = m
+    return lo
+
+
+def _residual(mu, sigma0, s, beta, k0, k1, spp, mesh_mu, jac=True, c0=0.0, c1=0.0, kp=1.0, trunc=False):
     """Residuals (angle at wall 0, angle at wall 1, velocity condition) and their Jacobian in (mu, sigma0, s).
 
     The velocity condition is U(1) = -c1 U'(1) given U(0) = c0 U'(0) (no slip when c = 0):
     M0 - M1 + c0 X0 phi0(X0) - c1 X1 phi1(X1) = 0 with X0 = sigma0, X1 = 1 - sigma0.
+
+    ``trunc``: a deep plug. Both halves then start inside it, at the same point, on the growing
+    WKB solution (the two bands are coupled only through their amplitudes), and the third
+    unknown s is the log of the amplitude of the half towards Y = 1 relative to the other.
+    Angles are scaled Prüfer angles of scale ``kp``.
     """
     none = np.empty(0)
     out = []
+    x0 = 0.0
+    if trunc:
+        x0 = _trunc_start(mesh_mu, beta)
+        if not 0.0 < x0 < min(sigma0, 1.0 - sigma0):
+            f = np.full(3, np.nan)
+            return (f, None) if not jac else (f, None, np.full((3, 3), np.nan))
     for x_end, sign, kappa in ((sigma0, 1.0, k0), (1.0 - sigma0, -1.0, k1)):
-        xs = _mesh_to(mesh_mu, beta, spp, x_end)
-        th, z, lg, v, w, dth_dmu, mom, momp, pe = _half(xs, mu, beta, sign * s, False, none, none, none)
+        xs = _mesh_to(mesh_mu, beta, spp, x_end, x0)
+        th, z, lg, v, w, dth_dmu, mom, momp, pe = _half(xs, mu, beta, sign * s, kp, False, none, none, none)
+        if trunc and sign < 0:
+            lg += s  # the amplitude ratio
         c_end = beta - mu * x_end * x_end
-        rho2 = v * v + w * w
-        out.append(dict(xs=xs, th=th - (0.5 * math.pi + math.atan(kappa)), zeros=z, lg=lg, v=v, w=w, rho2=rho2,
+        wk = w / kp
+        rho2 = kp * (v * v + wk * wk)  # (k^2 phi^2 + phi'^2)/k
+        out.append(dict(xs=xs, th=th - (0.5 * math.pi + math.atan(kappa / kp)), zeros=z, lg=lg, v=v, w=w,
                         dth_dmu=dth_dmu, dth_dx=(w * w - c_end * v * v) / rho2,
-                        # d theta/d s = -sign W / rho_true^2 with W = 1 (initial data (1, sign s), psi (0, sign))
-                        dth_ds=-sign * math.exp(-2.0 * lg) / rho2 if lg < 300 else 0.0,
+                        # d theta/d s = -sign k W / (k^2 phi^2 + phi'^2), W = 1 (initial data (1, sign s), psi (0, sign))
+                        dth_ds=0.0 if trunc else (-sign * math.exp(-2.0 * lg) / rho2 if lg < 300 else 0.0),
                         mom=mom, momp=sign * momp, psi=sign * pe, x_end=x_end, sign=sign))
     a, b = out
     # moments and slip terms in a common scale: M_i = mom_i exp(lg_i); W_i = c_i X_i phi_i(X_i)
@@ -151,12 +189,17 @@ def _residual(mu, sigma0, s, beta, k0, k1, spp, mesh_mu, jac=True, c0=0.0, c1=0.
     # derivatives of N = ma - mb + wa - wb; d/d sigma0: x_end phi at each end (X1 = 1 - sigma0), slip terms
     dn_dx = (a["x_end"] * a["v"] + c0 * (a["v"] + a["x_end"] * a["w"])) * ea \
         + (b["x_end"] * b["v"] + c1 * (b["v"] + b["x_end"] * b["w"])) * eb
-    dn_ds = (a["momp"] + c0 * a["x_end"] * a["psi"]) * ea - (b["momp"] + c1 * b["x_end"] * b["psi"]) * eb
+    if trunc:  # d/d(log amplitude ratio): the half towards Y = 1 scales as exp(s)
+        dn_ds = -(mb + wb)
+    else:
+        dn_ds = (a["momp"] + c0 * a["x_end"] * a["psi"]) * ea - (b["momp"] + c1 * b["x_end"] * b["psi"]) * eb
     # d/d mu by a forward difference on the same (frozen) meshes
     eps = 1e-7 * mu
     nm = []
     for d, e, c in ((a, ea, c0), (b, eb, c1)):
-        th, z, lg, v, w, _, mom, _, _ = _half(d["xs"], mu + eps, beta, d["sign"] * s, False, none, none, none)
+        th, z, lg, v, w, _, mom, _, _ = _half(d["xs"], mu + eps, beta, d["sign"] * s, kp, False, none, none, none)
+        if trunc and d["sign"] < 0:
+            lg += s
         sc = math.exp(lg - d["lg"]) * e
         nm.append((mom + c * d["x_end"] * v) * sc)
     dn_dmu = ((nm[0] - nm[1]) - (ma - mb + wa - wb)) / eps
@@ -168,10 +211,13 @@ def _residual(mu, sigma0, s, beta, k0, k1, spp, mesh_mu, jac=True, c0=0.0, c1=0.
     return f, out, j
 
 
-def _newton(beta, k0, k1, spp, start, max_iter=60, c0=0.0, c1=0.0):
+def _newton(beta, k0, k1, spp, start, max_iter=60, c0=0.0, c1=0.0, kp=1.0, trunc=False):
     mu, sigma0, s = start
-    f, out, j = _residual(mu, sigma0, s, beta, k0, k1, spp, mu, c0=c0, c1=c1)
+    opts = dict(c0=c0, c1=c1, kp=kp, trunc=trunc)
+    f, out, j = _residual(mu, sigma0, s, beta, k0, k1, spp, mu, **opts)
     for _ in range(max_iter):
+        if not np.all(np.isfinite(j)) or not np.all(np.isfinite(f)):
+            return None
         try:
             step = np.linalg.solve(j, -f)
         except np.linalg.LinAlgError:
@@ -181,15 +227,20 @@ def _newton(beta, k0, k1, spp, start, max_iter=60, c0=0.0, c1=0.0):
         while lam > 1e-4:
             mu_n, sig_n, s_n = mu + lam * step[0], sigma0 + lam * step[1], s + lam * step[2]
             if mu_n > 0 and 0.0 < sig_n < 1.0:
-                f_n, out_n = _residual(mu_n, sig_n, s_n, beta, k0, k1, spp, mu_n, jac=False, c0=c0, c1=c1)
-                if np.max(np.abs(f_n)) < (1 - 0.1 * lam) * norm0 + 1e-15:
+                f_n, out_n = _residual(mu_n, sig_n, s_n, beta, k0, k1, spp, mu_n, jac=False, **opts)
+                if np.max(np.abs(f_n)) < (1 - 0.1 * lam) * norm0 + 1e-15:  # False for NaN
                     break
             lam *= 0.5
         else:
             return None
-        small = np.all(np.abs(lam * step) <= np.array([1e-13 * mu, 1e-13, 1e-13 * (1 + abs(s))]))
+        # mu relative to its distance from the Rayleigh bound beta / max(xi^2): in a thin band mu sits
+        # within (4 beta)^(-1/3) of it, relatively, and the mode changes on that scale
+        scale = mu - beta / max(sigma0, 1.0 - sigma0) ** 2
+        small = np.all(np.abs(lam * step) <= np.array([1e-13 * max(scale, 1e-300), 1e-13, 1e-13 * (1 + abs(s))]))
         mu, sigma0, s = mu_n, sig_n, s_n
-        f, out, j = _residual(mu, sigma0, s, beta, k0, k1, spp, mu, c0=c0, c1=c1)
+        f, out, j = _residual(mu, sigma0, s, beta, k0, k1, spp, mu, **opts)
+        if out is None:
+            return None
         if small or np.max(np.abs(f)) < 1e-14:
             if out[0]["zeros"] or out[1]["zeros"]:
                 return None  # converged to a mode with a zero: not the principal one
@@ -203,10 +254,11 @@ def solve_two_walls(beta, kappa0, kappa1, *, slip0=0.0, slip1=0.0, steps_per_pha
     Returns
     -------
     dict
-        ``eigenvalue`` μ1, ``sigma0`` Σ0, ``slope`` s = φ'(0)/φ(0) at the zero-stress
-        point, ``halves``: for each wall (0, 1) the nodes x (distance from the zero-stress
-        point towards that wall), φ and dφ/dx on them, normalised to a common scale
-        with max φ = 1; ``residual``, ``n_continuation``.
+        ``eigenvalue`` μ1, ``sigma0`` Σ0, ``slope`` the third unknown (s = φ'(0)/φ(0) at the
+        zero-stress point; in a deep plug, ``truncated``, the log amplitude ratio of the
+        two bands), ``halves``: for each wall (0, 1) the nodes x (distance from the
+        zero-stress point towards that wall), φ and dφ/dx on them, normalised to a common
+        scale with max φ = 1; ``residual``, ``n_continuation``, ``truncated``.
 
     Parameters
     ----------
@@ -222,10 +274,13 @@ def solve_two_walls(beta, kappa0, kappa1, *, slip0=0.0, slip1=0.0, steps_per_pha
     """
     km = 0.5 * (kappa0 + kappa1)
     mu_sym = fast.principal_eigenvalue(beta, km)
+    # a deep plug (the centre's mode below 1e-326 of the bands'): both halves start inside it
+    trunc = bool(_plug_phase_left(0.0, mu_sym, beta) > PLUG_KEEP + PLUG_MARGIN)
+    opts = dict(kp=prufer_scale(beta, max(kappa0, kappa1)), trunc=trunc)
     # continuation: from equal walls (exact start: the symmetric mode) to the wanted ones
     n_steps = 1
     if start is not None:
-        res = _newton(beta, kappa0, kappa1, steps_per_phase, start, c0=slip0, c1=slip1)
+        res = _newton(beta, kappa0, kappa1, steps_per_phase, start, c0=slip0, c1=slip1, **opts)
         if res is None:
             raise SolverError("unequal walls: Newton's method from the given start did not converge")
         n_steps = 0
@@ -236,7 +291,7 @@ def solve_two_walls(beta, kappa0, kappa1, *, slip0=0.0, slip1=0.0, steps_per_pha
             lam = i / n_steps
             cm = 0.5 * (slip0 + slip1)
             res = _newton(beta, km + lam * (kappa0 - km), km + lam * (kappa1 - km), steps_per_phase, state,
-                          c0=cm + lam * (slip0 - cm), c1=cm + lam * (slip1 - cm))
+                          c0=cm + lam * (slip0 - cm), c1=cm + lam * (slip1 - cm), **opts)
             if res is None:
                 ok = False
                 break
@@ -251,12 +306,17 @@ def solve_two_walls(beta, kappa0, kappa1, *, slip0=0.0, slip1=0.0, steps_per_pha
     for d in out:
         n = d["xs"].size
         phi, dphi, logs = np.empty(n), np.empty(n), np.empty(n)
-        _half(d["xs"], mu, beta, d["sign"] * s, True, phi, dphi, logs)
+        _half(d["xs"], mu, beta, d["sign"] * s, opts["kp"], True, phi, dphi, logs)
+        if trunc and d["sign"] < 0:
+            logs += s  # the amplitude ratio of the two bands
         halves.append((d["xs"], phi, dphi, logs))
     lmax = max(h[3].max() for h in halves)
     out_h = []
     for xs, phi, dphi, logs in halves:
         sc = np.exp(logs - lmax)
+        if trunc:  # the deep plug between the zero-stress point and the start: zero in double precision
+            xs, phi, dphi, sc = (np.concatenate(([0.0], a)) for a in (xs, phi, dphi, sc))
+            phi[0] = dphi[0] = 0.0
         out_h.append([xs, phi * sc, dphi * sc])
     pmax = max(h[1].max() for h in out_h)
     for h in out_h:
@@ -265,4 +325,4 @@ def solve_two_walls(beta, kappa0, kappa1, *, slip0=0.0, slip1=0.0, steps_per_pha
     if any(np.any(h[1] < 0) for h in out_h):
         raise SolverError("unequal walls: the mode has a zero (not the principal one)")
     return {"eigenvalue": float(mu), "sigma0": float(sigma0), "slope": float(s), "halves": [tuple(h) for h in out_h],
-            "residual": float(np.max(np.abs(f))), "n_continuation": n_steps}
+            "residual": float(np.max(np.abs(f))), "n_continuation": n_steps, "truncated": trunc}

@@ -145,39 +145,131 @@ def _xi2phi2(x, v, w):
 
 
 @njit(cache=True, inline="always")
-def _end_angle(v, w, zeros):
-    """Continuous Prüfer angle theta = atan2(phi, phi') from the node zero count.
+def _end_angle(v, w, zeros, k):
+    """Continuous scaled Prüfer angle theta = atan2(k phi, phi') from the node zero count.
 
-    theta only crosses multiples of pi upwards (at zeros of phi), so after k
-    zeros it lies in (k pi, (k+1) pi) and phi has the sign (-1)^k.
+    theta only crosses multiples of pi upwards (at zeros of phi), so after m
+    zeros it lies in (m pi, (m+1) pi) and phi has the sign (-1)^m. The constant
+    scale k > 0 changes neither property (see :func:`prufer_scale`).
     """
     sg = 1.0 if zeros % 2 == 0 else -1.0
-    return zeros * _PI + math.atan2(sg * v, sg * w)
+    return zeros * _PI + math.atan2(sg * k * v, sg * w)
+
+
+@njit(cache=True, inline="always")
+def prufer_scale(beta, kappa):
+    r"""Scale k of the Prüfer angle :math:`\theta = \arctan(k\phi/\phi')`.
+
+    k should be of the size of |φ'/φ| at the wall, where the angle is read. In a thin
+    band (4β ≥ 1) that is the Airy wavenumber (4β)^{1/3}: with k = 1 the angle sat within
+    1e-5 of 0 or π for almost every μ and crossed its target in a sliver of width
+    ~1e-5 (4β)^{2/3}, too narrow for Newton. When β and κ are both small, φ is nearly
+    constant and φ'/φ is of order max(β, κ): k = min(1, max(β, κ)) keeps the angle's
+    offset from π/2 above round-off. Any constant k > 0 keeps θ increasing in μ and
+    its zero count, so the Sturm bracket holds unchanged.
+    """
+    if 4.0 * beta >= 1.0:
+        return (4.0 * beta) ** (1.0 / 3.0)
+    return min(1.0, max(beta, kappa))
 
 
 _BIG = 1e120
 
 
+#: Deep plugs: the mesh starts where the plug phase left to the turning point is PLUG_KEEP
+#: (only when the whole plug holds more than PLUG_KEEP + PLUG_MARGIN of it; see _plug_start)
+PLUG_KEEP = 750.0
+PLUG_MARGIN = 50.0
+
+
+@njit(cache=True)
+def _plug_phase_left(x, mu, beta):
+    r"""WKB phase :math:`\int_x^{\xi_t}\sqrt{\beta - \mu s^2}\,ds` from x to the turning point (0 past it).
+
+    With :math:`u = x/\xi_t`, :math:`\xi_t = \sqrt{\beta/\mu}` it is
+    :math:`\tfrac12\sqrt\mu\,\xi_t^2\,(\arccos u - u\sqrt{1 - u^2})`.
+    """
+    if beta <= 0.0 or mu <= 0.0:
+        return 0.0
+    xt2 = beta / mu
+    xt = math.sqrt(xt2)
+    if x >= xt:
+        return 0.0
+    u = x / xt
+    return 0.5 * math.sqrt(mu) * xt2 * (math.acos(u) - u * math.sqrt(max(1.0 - u * u, 0.0)))
+
+
+@njit(cache=True)
+def _plug_start(mu, beta):
+    """Where the shooting starts: 0, or inside a deep plug the point with PLUG_KEEP of phase left.
+
+    In a plug (c = beta - mu xi^2 > 0) the even solution grows like exp of the WKB phase
+    from the centre. Where the whole plug holds more than PLUG_KEEP + PLUG_MARGIN of it,
+    the solution at the point with PLUG_KEEP left is the growing one to exp(-2 PLUG_MARGIN)
+    (the decaying part has died out), and everything nearer the centre is below
+    exp(-PLUG_KEEP) = 1e-326 of the wall values: zero in double precision. So the
+    integration starts there, on the growing WKB solution, and the nodes between are not
+    needed: the mesh costs the same however deep the plug (the phase, and the node
+    count of a mesh from the centre, grow as sqrt(beta)).
+    """
+    total = _plug_phase_left(0.0, mu, beta)
+    if total <= PLUG_KEEP + PLUG_MARGIN:
+        return 0.0
+    xt = math.sqrt(beta / mu)
+    lo, hi = 0.0, xt  # the phase left falls from `total` at 0 to 0 at xt
+    for _ in range(80):
+        m = 0.5 * (lo + hi)
+        if _plug_phase_left(m, mu, beta) > PLUG_KEEP:
+            lo = m
+        else:
+            hi = m
+    return lo
+
+
+@njit(cache=True)
+def _start_valid(x0, mu, beta):
+    """Whether a mesh starting at x0 (built for another mu) still suits mu."""
+    if x0 == 0.0:
+        return True
+    left = _plug_phase_left(x0, mu, beta)
+    return PLUG_KEEP - 200.0 <= left <= PLUG_KEEP + 200.0 and _plug_phase_left(0.0, mu, beta) - left >= 20.0
+
+
+@njit(cache=True, inline="always")
+def _start_slope(x0, mu, beta):
+    """phi'/phi at the first node: 0 at the centre (even mode), else the growing WKB solution.
+
+    phi ~ c^(-1/4) exp(int sqrt c), so phi'/phi = sqrt(c) - c'/(4c) with c' = -2 mu x.
+    """
+    if x0 == 0.0:
+        return 0.0
+    c = beta - mu * x0 * x0
+    return math.sqrt(c) + 0.5 * mu * x0 / c
+
+
 @njit(cache=True)
 def _build_mesh(mu, beta, spp):
-    """Nodes from 0 to 1/2, one step per 1/spp of local phase.
+    """Nodes from the start (0, or :func:`_plug_start` in a deep plug) to 1/2, one step per 1/spp of local phase.
 
     The step is 1/(spp * density) with the density taken half a previous step ahead
-    (a midpoint rule for the phase). Returns (nodes, ok); not ok if the capacity
-    estimate was exceeded (never expected).
+    (a midpoint rule for the phase). Returns (nodes, ok); the node array grows as needed.
     """
-    cap = int(spp * 0.5 * (math.sqrt(max(beta, 0.0) + mu) + (mu + 1.0) ** (1.0 / 3.0) + 16.0)) + 8
+    x0 = _plug_start(mu, beta)
+    cap = 64 + int(spp * (4.0 * PLUG_KEEP * 0.05 + (0.5 - x0) * (math.sqrt(max(0.25 * mu - beta, 0.0))
+                                                                  + (mu + 1.0) ** (1.0 / 3.0) + 16.0)))
     xs = np.empty(cap)
-    xs[0] = 0.0
+    xs[0] = x0
     n = 1
-    x = 0.0
-    h = 1.0 / (spp * _density(0.0, mu, beta))
+    x = x0
+    h = 1.0 / (spp * _density(x0, mu, beta))
     while x < 0.5:
         h = 1.0 / (spp * _density(min(x + 0.5 * h, 0.5), mu, beta))
         if x + h > 0.5 - 1e-3 * h:
             h = 0.5 - x
-        if n >= cap:
-            return xs[:n], False
+        if n >= xs.size:
+            grown = np.empty(2 * xs.size)
+            grown[:n] = xs[:n]
+            xs = grown
         x = x + h
         xs[n] = x
         n += 1
@@ -190,7 +282,7 @@ def _refine_mesh(coarse, m):
     """Each step of ``coarse`` split into ``m`` equal steps."""
     nc = coarse.size
     xs = np.empty((nc - 1) * m + 1)
-    xs[0] = 0.0
+    xs[0] = coarse[0]
     n = 1
     for i in range(nc - 1):
         a = coarse[i]
@@ -202,17 +294,18 @@ def _refine_mesh(coarse, m):
 
 
 @njit(cache=True, fastmath=_FM)
-def _shot_mesh(xs, mu, beta, store, phi, dphi, logs):
-    """theta(1/2), d theta/d mu and the zero count of phi on a given mesh; optionally store the solution.
+def _shot_mesh(xs, mu, beta, k, store, phi, dphi, logs):
+    """theta(1/2) (scale k), d theta/d mu and the zero count of phi on a given mesh; optionally store the solution.
 
     Stored values are phi, phi' in a running scale, with log of the scale dropped so far.
+    The shot starts at xs[0]: the centre (phi' = 0) or a point in a deep plug (:func:`_start_slope`).
     """
-    v, w, integ = 1.0, 0.0, 0.0
+    v, w, integ = 1.0, _start_slope(xs[0], mu, beta), 0.0
     zeros = 0
     lg = 0.0
-    fa, da = 0.0, 0.0
+    fa, da = _xi2phi2(xs[0], v, w)
     if store:
-        phi[0], dphi[0], logs[0] = 1.0, 0.0, 0.0
+        phi[0], dphi[0], logs[0] = v, w, 0.0
     for i in range(xs.size - 1):
         x = xs[i]
         x1 = xs[i + 1]
@@ -237,18 +330,21 @@ def _shot_mesh(xs, mu, beta, store, phi, dphi, logs):
             lg += math.log(s)
         if store:
             phi[i + 1], dphi[i + 1], logs[i + 1] = v, w, lg
-    return _end_angle(v, w, zeros), integ / (v * v + w * w), zeros
+    # d theta/d mu = k int xi^2 phi^2 / (k^2 phi^2 + phi'^2) at the end (the Wronskian identity),
+    # written with phi'/k so that neither k^2 phi^2 nor phi'^2 underflows when k is tiny
+    wk = w / k
+    return _end_angle(v, w, zeros, k), integ / (k * (v * v + wk * wk)), zeros
 
 
 @njit(cache=True, fastmath=_FM)
-def _shot_angle(xs, mu, beta, store, phi, dphi, logs):
+def _shot_angle(xs, mu, beta, k, store, phi, dphi, logs):
     """theta(1/2) and the zero count only: the confirming fine shots, whose Newton steps reuse
     the derivative of the first fine shot (the steps are ~1e-12, so its error does not matter)."""
-    v, w = 1.0, 0.0
+    v, w = 1.0, _start_slope(xs[0], mu, beta)
     zeros = 0
     lg = 0.0
     if store:
-        phi[0], dphi[0], logs[0] = 1.0, 0.0, 0.0
+        phi[0], dphi[0], logs[0] = v, w, 0.0
     for i in range(xs.size - 1):
         x = xs[i]
         e00, e01, e10, e11 = _magnus(x, xs[i + 1] - x, mu, beta)
@@ -264,7 +360,7 @@ def _shot_angle(xs, mu, beta, store, phi, dphi, logs):
             lg += math.log(s)
         if store:
             phi[i + 1], dphi[i + 1], logs[i + 1] = v, w, lg
-    return _end_angle(v, w, zeros), zeros
+    return _end_angle(v, w, zeros, k), zeros
 
 
 @njit(cache=True)
@@ -321,25 +417,53 @@ def _rayleigh_cos(beta, kappa, omega):
 
 
 @njit(cache=True)
-def _initial_guess(beta, kappa, lo):
-    """Smaller of the cosine Rayleigh bound and the mu where the WKB phase equals theta_T - pi/4; >= 1.05 lo.
+def _airy_guess(beta, kappa):
+    r"""Thin-band estimate :math:`\mu \approx 4\beta + 4s^2|z_0|`, :math:`s = (4\beta)^{1/3}`.
 
-    The WKB estimate is good for thin bands (many e-folds, turning point near the
-    wall), the Rayleigh bound for modes spread over the channel.
+    Near the wall (distance η) the equation is Airy's, :math:`\phi'' \approx (4\beta\eta - E/4)\phi`
+    with :math:`E = \mu - 4\beta`, so :math:`\phi = \mathrm{Ai}(s\eta + z_0)` with
+    :math:`s\,\mathrm{Ai}'(z_0) = \kappa\,\mathrm{Ai}(z_0)`: z0 runs from −1.0188 (adiabatic wall,
+    Ai' = 0) to −2.3381 (κ → ∞, Ai = 0); a rational interpolation in κ/s is close enough
+    for a start (a few per cent in E).
+    """
+    s = (4.0 * beta) ** (1.0 / 3.0)
+    rho = kappa / s
+    z0 = 1.0188 + 1.3193 * rho / (rho + 1.0)
+    return 4.0 * beta + 4.0 * s * s * z0
+
+
+@njit(cache=True)
+def _initial_guess(beta, kappa, lo):
+    """Smallest of the cosine Rayleigh bound, the mu where the WKB phase equals theta_T - pi/4 and,
+    for thin bands (beta > 1e4), the Airy estimate; above the lower bound lo.
+
+    The Rayleigh bound is good for modes spread over the channel, the WKB and Airy
+    estimates for thin bands (many e-folds, turning point near the wall), where the root
+    lies within (4 beta)^(-1/3) of 4 beta in relative terms: every tolerance here is
+    relative to mu - 4 beta, not to mu.
     """
     target = max(0.25 * _PI + math.atan(kappa), 0.3)
-    mu = max(1.05 * lo, 4.0 * beta + 1.0)
+    mu = max(lo + 0.05 * (lo - 4.0 * beta), 4.0 * beta + 1.0)
     for _ in range(60):  # Newton on an increasing function; a guess needs no precision
         ph, dph = _wkb_phase(mu, beta)
         if dph == 0.0:
-            mu *= 2.0
+            mu = 4.0 * beta + 2.0 * (mu - 4.0 * beta)
             continue
         step = (target - ph) / dph
         mu = max(mu + step, 0.5 * (mu + 4.0 * beta))
-        if abs(step) < 1e-3 * mu:
+        if abs(step) < 1e-3 * (mu - 4.0 * beta):
             break
     ray = _rayleigh_cos(beta, kappa, _robin_frequency(kappa))
-    return max(min(mu, ray), 1.05 * lo)
+    guess = ray
+    if lo < mu < guess:  # estimates below the strict lower bound are dropped
+        guess = mu
+    if beta > 1e4:
+        airy = _airy_guess(beta, kappa)
+        if lo < airy < guess:
+            guess = airy
+    if not guess > lo:
+        guess = lo + 0.01 * (ray - lo)
+    return guess
 
 
 COARSE_STEPS_PER_PHASE = 1.0
@@ -353,7 +477,8 @@ def _eigen(beta, kappa, spp, rtol, want_mode):
     the fine root at a sixth of the cost per shot) by safeguarded Newton inside
     the Sturm bracket; phase 2 polishes on the fine mesh (two or three shots).
     """
-    target = 0.5 * _PI + math.atan(kappa)
+    kp = prufer_scale(beta, kappa)
+    target = 0.5 * _PI + math.atan(kappa / kp)  # phi' + kappa phi = 0 at the wall
     spc = COARSE_STEPS_PER_PHASE
     none = np.empty(0)
     lo = 4.0 * (beta + _robin_frequency(kappa) ** 2)
@@ -367,21 +492,22 @@ def _eigen(beta, kappa, spp, rtol, want_mode):
     r_prev = math.inf
     newton_prev = False
     for it in range(160):  # phase 1: safeguarded Newton on the coarse mesh
-        if abs(mu - lo) <= 1e-7 * lo and it > 0:
+        if abs(mu - lo) <= 1e-7 * (mu - 4.0 * beta) and it > 0:
             # converging onto the Rayleigh bound: it is strict for the ODE, so confirm it for the
             # discrete problem and lower it if needed (never seen; kept for the guarantee)
-            f, df, z = _shot_mesh(xs, lo, beta, False, none, none, none)
+            f, df, z = _shot_mesh(xs, lo, beta, kp, False, none, none, none)
             shots += 1
             if f - target >= 0.0:
                 hi = lo
                 lo *= 0.5
                 mu = 0.5 * (lo + hi)
-        if abs(mu - mesh_mu) > 0.25 * mesh_mu:  # the mesh follows mu; the bracket may shift by ~1e-7
+        # the mesh follows mu (and a start inside a deep plug must stay in the plug); the bracket may shift by ~1e-7
+        if abs(mu - mesh_mu) > 0.25 * (mesh_mu - 4.0 * beta) or not _start_valid(xs[0], mu, beta):
             xs, ok = _build_mesh(mu, beta, spc)
             mesh_mu = mu
             lo *= 1.0 - 1e-6
             hi *= 1.0 + 1e-6
-        f, df, z = _shot_mesh(xs, mu, beta, False, none, none, none)
+        f, df, z = _shot_mesh(xs, mu, beta, kp, False, none, none, none)
         shots += 1
         f -= target
         if f < 0.0:
@@ -392,10 +518,13 @@ def _eigen(beta, kappa, spp, rtol, want_mode):
         newton = True
         slow = abs(f) > 0.9 * f_prev
         if not (lo < mn < hi) or not math.isfinite(mn) or (slow and math.isfinite(hi)):
-            mn = 0.5 * (lo + hi) if math.isfinite(hi) else max(2.0 * mu, mn if math.isfinite(mn) else 0.0)
+            mn = 0.5 * (lo + hi) if math.isfinite(hi) else max(4.0 * beta + 2.0 * (mu - 4.0 * beta),
+                                                               mn if math.isfinite(mn) else 0.0)
             newton = False
         f_prev = abs(f)
-        r = abs(mn - mu) / mu
+        # relative to mu - 4 beta (> 0: mu > 4(beta + omega^2)), the scale on which the mode changes:
+        # in a thin band mu = 4 beta (1 + O(beta^(-1/3))), and 1e-7 of mu would be far from converged
+        r = abs(mn - mu) / (mu - 4.0 * beta)
         # done if the step is tiny, or if two Newton steps in a row converge quadratically and
         # K = r_k / r_{k-1}^2 predicts an error below 1e-7 after this one: the fine mesh's own root
         # is ~1e-7 away anyway, and its Newton step leaves K (2e-7)^2 ~ 1e-12
@@ -410,38 +539,35 @@ def _eigen(beta, kappa, spp, rtol, want_mode):
         return mu, none, none, none, math.nan, shots, status
     # the fine mesh: the coarse one (rebuilt if mu moved by more than 5 %), each step split in m
     m = max(1, int(round(spp / spc)))
-    if abs(mu - mesh_mu) > 0.05 * mesh_mu:
+    if abs(mu - mesh_mu) > 0.05 * (mesh_mu - 4.0 * beta) or not _start_valid(xs[0], mu, beta):
         xs, ok = _build_mesh(mu, beta, spc)
         if not ok:
             return mu, none, none, none, math.nan, shots, 4
     xs = _refine_mesh(xs, m)
-    if not want_mode:
-        # P0 alone: one Newton step from ~1e-7 leaves ~1e-14 (quadratic convergence)
-        f, df, zeros = _shot_mesh(xs, mu, beta, False, none, none, none)
-        shots += 1
-        mu -= (f - target) / df
-        return mu, none, none, none, math.nan, shots, 0 if zeros == 0 else 3
     n = xs.size
-    phi = np.empty(n)
-    dphi = np.empty(n)
-    logs = np.empty(n)
+    phi = np.empty(n if want_mode else 0)
+    dphi = np.empty(n if want_mode else 0)
+    logs = np.empty(n if want_mode else 0)
     status = 2
     prev = math.inf
     zeros = 0
+    df = 1.0
     for it in range(8):  # phase 2: fine mesh, Newton to round-off; each shot stores its solution
         if it == 0:  # the derivative must come from the fine mesh (coarse quadrature is ~1e-3 off)
-            f, df, zeros = _shot_mesh(xs, mu, beta, True, phi, dphi, logs)
+            f, df, zeros = _shot_mesh(xs, mu, beta, kp, want_mode, phi, dphi, logs)
         else:
-            f, zeros = _shot_angle(xs, mu, beta, True, phi, dphi, logs)
+            f, zeros = _shot_angle(xs, mu, beta, kp, want_mode, phi, dphi, logs)
         shots += 1
         step = -(f - target) / df
-        if abs(step) <= rtol * mu or (abs(step) > 0.5 * prev and abs(step) <= 1e-10 * mu):
+        if abs(step) <= rtol * (mu - 4.0 * beta) or (abs(step) > 0.5 * prev and abs(step) <= 1e-10 * mu):
             status = 0  # converged, or the step is round-off in theta: keep the stored solution at mu
             break
         mu += step
         prev = abs(step)
     if status == 0 and zeros != 0:
         status = 3  # phi vanishes somewhere: not the principal mode
+    if not want_mode:  # P0 alone: the same root as the full solve, without the stored mode
+        return mu, none, none, none, math.nan, shots, status
     lmax = logs.max()
     for i in range(n):
         sc = math.exp(logs[i] - lmax)
@@ -455,11 +581,17 @@ def _eigen(beta, kappa, spp, rtol, want_mode):
     for i in range(half.size):
         half[i] = xs[min(2 * i, n - 1)]
     half[-1] = 0.5
-    fc, z = _shot_angle(half, mu, beta, False, none, none, none)
+    fc, z = _shot_angle(half, mu, beta, kp, False, none, none, none)
     shots += 1
     err = abs((fc - target) / df) / mu
     if not (math.isfinite(mu) and math.isfinite(err)):
         status = 4
+    if xs[0] > 0.0:
+        # a deep plug: the mode between the centre and the first node is below 1e-326 of its
+        # maximum, zero in double precision; a node at the centre says so to every consumer
+        xs = np.concatenate((np.zeros(1), xs))
+        phi = np.concatenate((np.zeros(1), phi))
+        dphi = np.concatenate((np.zeros(1), dphi))
     return mu, xs, phi, dphi, err, shots, status
 
 
@@ -547,9 +679,28 @@ def half_integrals(xs, phi, dphi, mu, beta, g_out):
     return norm, m0, m2, dmax, xphi_max
 
 
+@njit(cache=True, inline="always")
+def _dphi_in_step(t, x0, h, mu, beta, p0, d0, p1, d1):
+    """phi' at x0 + t h: the quintic Hermite of phi' from its first two derivatives at both ends.
+
+    phi'' = c phi and its derivative -2 mu x phi + c phi', with c = beta - mu x^2.
+    """
+    x1 = x0 + h
+    c0 = beta - mu * x0 * x0
+    c1 = beta - mu * x1 * x1
+    return _hermite(t, d0, h * c0 * p0, h * h * (-2.0 * mu * x0 * p0 + c0 * d0),
+                    d1, h * c1 * p1, h * h * (-2.0 * mu * x1 * p1 + c1 * d1))
+
+
 @njit(cache=True, fastmath=_FM)
 def half_maximum(xs, phi, dphi, mu, beta):
-    """(x, phi) of the maximum of phi on one side: the largest node, refined to the root of phi'."""
+    """(x, phi) of the maximum of phi on one side: the largest node, refined to the root of phi'.
+
+    The root is looked for in the steps on either side of the largest node, where phi'
+    goes from rising to falling. A node where phi' = 0 (the centre of a symmetric channel)
+    counts as rising if phi'' = (beta - mu x^2) phi > 0 there: a shallow maximum just off
+    the centreline (a dimple) can lie inside the first step, above both its nodes.
+    """
     n = xs.size
     k_max = 0
     for i in range(n):
@@ -559,17 +710,26 @@ def half_maximum(xs, phi, dphi, mu, beta):
     phi_max = phi[k_max]
     for lo in (k_max - 1, k_max):
         hi = lo + 1
-        if lo >= 0 and hi < n and dphi[lo] * dphi[hi] < 0.0:
-            x0, h = xs[lo], xs[hi] - xs[lo]
-            # phi' interpolated from (phi', phi'', phi''') with phi''' = -2 mu xi phi + c phi'
+        if lo < 0 or hi >= n:
+            continue
+        x0, h = xs[lo], xs[hi] - xs[lo]
+        rising = dphi[lo] > 0.0 or (dphi[lo] == 0.0 and (beta - mu * x0 * x0) * phi[lo] > 0.0)
+        if rising and dphi[hi] < 0.0:
+            a, b = 0.0, 1.0  # bisection on the sign of phi' (rising at a, falling at b)
+            for _ in range(60):
+                m = 0.5 * (a + b)
+                if _dphi_in_step(m, x0, h, mu, beta, phi[lo], dphi[lo], phi[hi], dphi[hi]) > 0.0:
+                    a = m
+                else:
+                    b = m
+            tm = 0.5 * (a + b)
             c0 = beta - mu * x0 * x0
             c1 = beta - mu * xs[hi] ** 2
-            q0 = (h * c0 * phi[lo], h * h * (-2 * mu * x0 * phi[lo] + c0 * dphi[lo]))
-            q1 = (h * c1 * phi[hi], h * h * (-2 * mu * xs[hi] * phi[hi] + c1 * dphi[hi]))
-            tm = _root_in_step(0, x0, h, dphi[lo], q0[0], q0[1], dphi[hi], q1[0], q1[1], 0.0)
-            xi_max = x0 + tm * h
-            phi_max = _hermite(tm, phi[lo], h * dphi[lo], h * h * c0 * phi[lo],
-                               phi[hi], h * dphi[hi], h * h * c1 * phi[hi])
+            value = _hermite(tm, phi[lo], h * dphi[lo], h * h * c0 * phi[lo],
+                             phi[hi], h * dphi[hi], h * h * c1 * phi[hi])
+            if value > phi_max:
+                xi_max = x0 + tm * h
+                phi_max = value
             break
     return xi_max, phi_max
 
@@ -709,8 +869,12 @@ def interpolate_mode(xs, phi, dphi, g, mu, beta, xq):
             continue
         x0 = xs[i]
         h = x - x0
-        e00, e01, e10, e11 = _magnus(x0, h, mu, beta)
         p0, d0 = phi[i], dphi[i]
+        if p0 == 0.0 and d0 == 0.0:  # deep in a plug (below 1e-326 of the maximum): zero up to the next node
+            pq[j] = 0.0
+            gq[j] = g[i]
+            continue
+        e00, e01, e10, e11 = _magnus(x0, h, mu, beta)
         p1 = e00 * p0 + e01 * d0
         d1 = e10 * p0 + e11 * d0
         s0 = (beta - mu * x0 * x0) * p0
@@ -772,20 +936,23 @@ def solve(beta, kappa_w, *, steps_per_phase=STEPS_PER_PHASE, extra_xi=None, rtol
 
 
 @njit(cache=True)
-def _eigenvalue_only(beta, kappa, spp):
-    mu, xs, phi, dphi, err, shots, status = _eigen(beta, kappa, spp, 0.0, False)
+def _eigenvalue_only(beta, kappa, spp, rtol):
+    mu, xs, phi, dphi, err, shots, status = _eigen(beta, kappa, spp, rtol, False)
     return mu, status
 
 
-def principal_eigenvalue(beta, kappa_w, *, steps_per_phase=STEPS_PER_PHASE):
+def principal_eigenvalue(beta, kappa_w, *, steps_per_phase=STEPS_PER_PHASE, rtol=1e-12):
     """Just μ1, the fastest call (for P0 alone: no profile, no error estimate).
+
+    The same iteration as :func:`solve` with the same arguments, without storing the
+    mode: the eigenvalue is the one the full solve returns, to the last bit.
 
     Raises
     ------
     SolverError
         If the compiled solver reports a failure.
     """
-    mu, status = _eigenvalue_only(float(beta), float(kappa_w), float(steps_per_phase))
+    mu, status = _eigenvalue_only(float(beta), float(kappa_w), float(steps_per_phase), float(rtol))
     if status:
         from ..errors import SolverError
 

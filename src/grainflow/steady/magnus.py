@@ -26,7 +26,12 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from .mode import PrincipalMode, bracket_principal, count_sign_changes, eigenvalue_lower_bound, phase_mesh
+from ..errors import InputError
+from .mode import (PrincipalMode, bracket_principal, count_sign_changes, eigenvalue_lower_bound, mesh_size,
+                   phase_mesh)
+
+#: largest mesh the numpy path takes (its step loop runs in Python: about 0.1 s per 10^4 nodes and shot, tens of shots)
+MAX_NODES = 2.5e4
 
 _S15 = math.sqrt(15.0)
 _GAUSS3 = np.array([0.5 - _S15 / 10, 0.5, 0.5 + _S15 / 10])
@@ -149,6 +154,11 @@ def solve(beta, kappa_w, *, steps_per_phase=4.0, extra_xi=None, xtol=1e-15, esti
     -------
     PrincipalMode
     """
+    n_nodes = mesh_size(eigenvalue_lower_bound(beta, kappa_w), beta, 2 * steps_per_phase)
+    if n_nodes > MAX_NODES:
+        raise InputError("method", "fast for this problem", "magnus",
+                         f"method 'magnus' integrates the whole plug: about {n_nodes:.2g} nodes, beyond its limit "
+                         f"of {MAX_NODES:g}; the fast method starts inside a deep plug")
     shots = 0
 
     def end(mu, xi):
@@ -190,7 +200,8 @@ def solve(beta, kappa_w, *, steps_per_phase=4.0, extra_xi=None, xtol=1e-15, esti
     v, w, lg = propagate(step_propagators(xi, mu_f, beta))
     scale = np.exp(lg - lg.max())
     phi, dphi = v * scale, w * scale
-    zeros = count_sign_changes(phi)
+    # zeros from the unit direction vectors: deep in a plug phi underflows to exact zeros, which are not sign changes
+    zeros = count_sign_changes(v)
     ok = zeros == 0 and np.all(phi >= 0)
     return PrincipalMode(
         eigenvalue=mu_f,

@@ -95,6 +95,20 @@ def eigenvalue_lower_bound(beta: float, kappa_w: float) -> float:
     return 4.0 * (beta + robin_frequency(kappa_w) ** 2)
 
 
+def _phase(mu, beta, n_sample=4097):
+    """Sample points on [0, 1/2] and the cumulative phase of the mesh density there (see :func:`phase_mesh`)."""
+    s = np.linspace(0.0, 0.5, n_sample)
+    c = beta - mu * s**2
+    w = np.sqrt(np.abs(c)) * np.where(c > 0, 0.1, 1.0) + np.cbrt(2.0 * mu * s) + 16.0
+    return s, np.concatenate(([0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(s))))
+
+
+def mesh_size(mu, beta, steps_per_phase, n_min=24) -> int:
+    """Number of steps of :func:`phase_mesh` (without extra points)."""
+    _, phase = _phase(mu, beta)
+    return max(n_min, int(math.ceil(phase[-1] * steps_per_phase)))
+
+
 def phase_mesh(mu, beta, steps_per_phase, n_min=24, extra=None, n_sample=4097):
     r"""Nodes on [0, 1/2] equidistributing the local rate of change of the solution.
 
@@ -107,10 +121,7 @@ def phase_mesh(mu, beta, steps_per_phase, n_min=24, extra=None, n_sample=4097):
     so a tenth of the density gives the same eigenvalue accuracy (measured).
     Points of ``extra`` (in [0, 1/2]) are added.
     """
-    s = np.linspace(0.0, 0.5, n_sample)
-    c = beta - mu * s**2
-    w = np.sqrt(np.abs(c)) * np.where(c > 0, 0.1, 1.0) + np.cbrt(2.0 * mu * s) + 16.0
-    phase = np.concatenate(([0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(s))))
+    s, phase = _phase(mu, beta, n_sample)
     n = max(n_min, int(math.ceil(phase[-1] * steps_per_phase)))
     xi = np.interp(np.linspace(0.0, phase[-1], n + 1), phase, s)
     xi[0], xi[-1] = 0.0, 0.5
