@@ -393,10 +393,13 @@ def _wheel_executable():
 def find_lammps() -> Lammps:
     """Locate LAMMPS: ``$GRAINFLOW_LAMMPS``, else the PyPI wheel, else ``lmp`` on the PATH (Debian's package).
 
+    LAMMPS is optional (the extra ``grainflow[dem]``): the core install has no particle engine.
+
     Raises
     ------
     SolverError
-        No LAMMPS, or one without the GRANULAR package; the message says how to install it.
+        No LAMMPS, or one without the GRANULAR package; the one-line message names the commands that install it
+        (the command line prints it and exits with status 1).
     """
     found = None
     if os.environ.get("GRAINFLOW_LAMMPS"):
@@ -409,8 +412,9 @@ def find_lammps() -> Lammps:
                 found = (shutil.which(name), dict(os.environ))
                 break
     if found is None:
-        raise SolverError("LAMMPS not found: `pip install \"lammps[mpi]\"` (or Debian's `apt-get install lammps`), "
-                          "or set GRAINFLOW_LAMMPS to an executable")
+        # the core install has no particle engine: one line with the commands that give it one
+        raise SolverError('LAMMPS not found; install it with: pip install "grainflow[dem]" (Linux), '
+                          "or apt-get install lammps (Debian), or set GRAINFLOW_LAMMPS=/path/to/lmp")
     exe, env = found
     env.setdefault("OMP_NUM_THREADS", "1")
     try:
