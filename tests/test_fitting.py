@@ -5,7 +5,7 @@ import pytest
 
 import grainflow
 from grainflow import ChannelProblem, InputError
-from grainflow.fitting import ProfileData, fit_constants, plot_fit
+from grainflow.fitting import OBSERVABLE_LABELS, OBSERVABLES, ProfileData, fit_constants, plot_fit
 
 TRUE = ChannelProblem(gamma=0.1, delta=0.02, free_space=0.1, wall_restitution=0.7, t=1.2, q=0.8, r=1.1)
 START = ChannelProblem(gamma=0.1, delta=0.02, free_space=0.1, wall_restitution=0.5, t=1.0, q=1.0, r=1.0)
@@ -34,21 +34,46 @@ def test_fit_recovers_the_constants_within_their_errors():
     assert np.all(np.abs(pulls) < 3.5) and np.std(pulls) < 2.0  # errors are honest, not tiny
 
 
-def test_inseparable_combinations_are_reported():
-    data = _synthetic(0)
-    fit = fit_constants(START, data, ["t", "q", "r", "wall_restitution"])
-    # t cancels from U, T and nu (only the pressure measures it): flagged, no standard error
-    assert any("log t" in c for c in fit.unidentifiable) and np.isnan(fit.standard_errors["t"])
-    assert np.isfinite(fit.standard_errors["q"]) and np.isnan(fit.correlation[0, 1])
-    fit = fit_constants(dataclass_replace(START, q=0.8, r=1.1), data, ["a", "wall_restitution"])
-    # a and e_w enter only through a (1 - e_w^2)
-    assert len(fit.unidentifiable) == 1 and "log a" in fit.unidentifiable[0] and "logit e_w" in fit.unidentifiable[0]
-
-
 def dataclass_replace(p, **kw):
     import dataclasses
 
     return dataclasses.replace(p, **kw)
+
+
+def test_inseparable_combinations_are_refused_before_any_solving():
+    data = _synthetic(0)
+    # t cancels from U, T and nu (only the pressure measures it): refused, naming --fit's parameter
+    with pytest.raises(InputError, match=r"^fit must .*t is not determined: t does not enter"):
+        fit_constants(START, data, ["t", "q", "r", "wall_restitution"])
+    # a and e_w enter only through a (1 - e_w^2): the message gives the combination
+    with pytest.raises(InputError, match=r"a\*s, \(1 - e_w\^2\)\*s\^-1 .*a \(1 - e_w\^2\)"):
+        fit_constants(dataclass_replace(START, q=0.8, r=1.1), data, ["a", "wall_restitution"])
+
+
+def test_the_refused_combinations_really_leave_the_profiles_unchanged():
+    """The exponents behind the refusals, checked on the solver: the profiles are unchanged along them."""
+    from grainflow.fitting import _observables
+
+    y = np.linspace(0, 1, 41)
+    base = _observables(TRUE, y, np.pi / 6)
+    moved = {  # t alone; a (1 - e_w^2) fixed; r, b, a scaled together (density profiles only)
+        "t": (dataclass_replace(TRUE, t=2.7), OBSERVABLES),
+        "a, e_w": (dataclass_replace(TRUE, a=2.0, wall_restitution=np.sqrt(1 - (1 - 0.7**2) / 2)), OBSERVABLES),
+        "r, b, a": (dataclass_replace(TRUE, r=2.2, gamma=0.2, a=2.0), ("gap_over_diameter", "solid_fraction")),
+        "q": (dataclass_replace(TRUE, q=3.0), ("gap", "gap_over_diameter", "solid_fraction")),
+    }
+    for label, (p, keys) in moved.items():
+        other = _observables(p, y, np.pi / 6)
+        for k in keys:
+            np.testing.assert_allclose(other[k], base[k], rtol=1e-9, atol=1e-12 * np.abs(base[k]).max(),
+                                       err_msg=f"{label}: {k}")
+    # q enters the shapes not at all, the amplitudes as V ~ q^(-1/4) and U ~ q^(-3/4): the exponents of the refusals
+    other = _observables(dataclass_replace(TRUE, q=TRUE.q * 2), y, np.pi / 6)
+    np.testing.assert_allclose(other["thermal_velocity"], base["thermal_velocity"] * 2**-0.25, rtol=1e-9)
+    np.testing.assert_allclose(other["flow_velocity"], base["flow_velocity"] * 2**-0.75, rtol=1e-9, atol=1e-14)
+    # and the directions that are not refused do change them
+    assert np.abs(_observables(dataclass_replace(TRUE, q=1.6), y, np.pi / 6)["flow_velocity"]
+                  - base["flow_velocity"]).max() > 1e-3
 
 
 def test_plot_and_bad_input(tmp_path):
@@ -56,6 +81,7 @@ def test_plot_and_bad_input(tmp_path):
     fit = fit_constants(START, data, ["q", "r", "wall_restitution"])
     out = plot_fit(fit, data, tmp_path / "fit.png")
     assert out.stat().st_size > 10000
+    assert set(OBSERVABLE_LABELS) == set(OBSERVABLES)  # every observable has its axis label
     with pytest.raises(InputError, match="fit"):
         fit_constants(START, data, ["delta"])
     csv = tmp_path / "d.csv"

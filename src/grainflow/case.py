@@ -110,7 +110,9 @@ SCHEMA = {
     },
 }
 SWEEPABLE = {("channel", k): k for k in ("gamma", "delta", "free_space", "t", "q", "r")}
-SWEEPABLE.update({("wall", "restitution"): "wall_restitution", ("wall", "a"): "a"})
+SWEEPABLE.update({("wall", "restitution"): "wall_restitution", ("wall", "a"): "a", ("wall", "slip_length"): "slip_length",
+                  ("wall_right", "restitution"): "wall_restitution_right", ("wall_right", "a"): "a_right",
+                  ("wall_right", "slip_length"): "slip_length_right"})
 
 
 #: parameter names of ChannelProblem / PhysicalChannel -> case keys, for error messages
@@ -118,9 +120,17 @@ _KEY_OF = {"gamma": "channel.gamma", "delta": "channel.delta", "free_space": "ch
            "q": "channel.q", "r": "channel.r", "wall_restitution": "wall.restitution", "a": "wall.a",
            "slip_length": "wall.slip_length", "wall_restitution_right": "wall_right.restitution",
            "a_right": "wall_right.a", "slip_length_right": "wall_right.slip_length", "method": "numerics.method",
-           "n_points": "numerics.points", "plug_threshold": "numerics.plug_threshold"}
+           "n_points": "numerics.points", "plug_threshold": "numerics.plug_threshold",
+           "chunk_size": "numerics.chunk_size"}
 _KEY_OF_SI = {k: f"si.{k}" for k in ("grain_diameter", "channel_width", "grain_density", "restitution", "b",
                                      "solid_fraction", "max_packing", "gravity", "free_space")}
+_KEY_OF_SI.update(t="channel.t", q="channel.q", r="channel.r")
+
+
+def _suggest(name, known) -> str:
+    from .validate import suggest
+
+    return suggest(name, known)
 
 
 def _renamed(exc: InputError, si: bool) -> InputError:
@@ -179,13 +189,24 @@ class Case:
     def from_mapping(cls, data: dict, overrides=(), source="mapping"):
         """Validate section/key names, fill defaults, apply ``section.key=value`` overrides."""
         values = {sec: {k: d for k, (d, _) in keys.items()} for sec, keys in SCHEMA.items()}
-        items = [(sec, key, v) for sec, kv in data.items() for key, v in (kv.items() if isinstance(kv, dict) else [(None, kv)])]
+        if not isinstance(data, dict):
+            raise InputError("case", "a mapping of sections to keys", type(data).__name__)
+        items = []
+        for sec, kv in data.items():
+            if sec not in SCHEMA:
+                raise InputError(str(sec), "a section: " + ", ".join(SCHEMA), "(unknown section)",
+                                 _suggest(str(sec), SCHEMA))
+            if not isinstance(kv, dict):
+                raise InputError(str(sec), f"a section [{sec}] of key = value lines, not a value", kv)
+            items += [(sec, key, v) for key, v in kv.items()]
         items += [_parse_override(o) for o in overrides]
         for sec, key, v in items:
             if sec not in SCHEMA:
-                raise InputError(str(sec), "a section: " + ", ".join(SCHEMA), "(unknown section)")
-            if key is None or key not in SCHEMA[sec]:
-                raise InputError(f"{sec}.{key}", f"a key of [{sec}]: " + ", ".join(SCHEMA[sec]), "(unknown key)")
+                raise InputError(str(sec), "a section: " + ", ".join(SCHEMA), "(unknown section)",
+                                 _suggest(str(sec), SCHEMA))
+            if key not in SCHEMA[sec]:
+                raise InputError(f"{sec}.{key}", f"a key of [{sec}]: " + ", ".join(SCHEMA[sec]), "(unknown key)",
+                                 _suggest(str(key), SCHEMA[sec]))
             values[sec][key] = v
         if not isinstance(values["si"]["enabled"], bool):
             raise InputError("si.enabled", "true or false", values["si"]["enabled"])
@@ -193,12 +214,24 @@ class Case:
 
     @classmethod
     def load(cls, path, overrides=()):
-        """Read a TOML case file."""
+        """Read a TOML case file (UTF-8; an empty file is refused rather than run with every default)."""
         path = Path(path)
         try:
-            data = tomllib.loads(path.read_text())
+            raw = path.read_bytes()
+        except OSError as exc:
+            raise InputError("case", "a readable TOML case file", str(path), exc.strerror or type(exc).__name__) from None
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise InputError("case", "a TOML case file in UTF-8 text", str(path),
+                             f"byte {exc.start} is not UTF-8: a binary file, or another encoding") from None
+        try:
+            data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise InputError("case", "a valid TOML file", str(path), str(exc)) from None
+        if not data and not overrides:
+            raise InputError("case", "a case file with at least one [section]", str(path),
+                             "it is empty: it would run every default; `grainflow init` writes an annotated case")
         return cls.from_mapping(data, overrides, source=str(path))
 
     # ---- what the case describes --------------------------------------------------------
@@ -211,8 +244,8 @@ class Case:
                  if s in ("channel", "wall", "wall_right") and self._is_multi(v)]
         for s, k in multi:
             if (s, k) not in SWEEPABLE or self.values["si"]["enabled"]:
-                raise InputError(f"{s}.{k}", "a single value (sweeps take channel.* and wall.restitution / wall.a, "
-                                 "dimensionless)", self.values[s][k])
+                raise InputError(f"{s}.{k}", "a single value (sweeps are dimensionless: they take the keys of "
+                                 "[channel], [wall] and [wall_right])", self.values[s][k])
         return bool(multi)
 
     def problem(self):
@@ -233,7 +266,9 @@ class Case:
                                    solid_fraction=si["solid_fraction"] if si["free_space"] is None else None,
                                    free_space=si["free_space"],
                                    max_packing=si["max_packing"], gravity=si["gravity"], b=si["b"],
-                                   t=c["t"], q=c["q"], r=c["r"], a=w["a"])
+                                   t=c["t"], q=c["q"], r=c["r"], a=w["a"], slip_length=w["slip_length"],
+                                   wall_restitution_right=wr["restitution"], a_right=wr["a"],
+                                   slip_length_right=wr["slip_length"])
         from .problem import ChannelProblem
 
         return ChannelProblem(gamma=c["gamma"], delta=c["delta"], free_space=c["free_space"],
@@ -244,24 +279,30 @@ class Case:
     def sweep_spec(self):
         from .sweep import SweepSpec
 
-        w, n = self.values["wall"], self.values["numerics"]
-        if any(v is not None for v in self.values["wall_right"].values()) or w["slip_length"] != 0:
-            raise InputError("wall_right", "absent in a sweep (sweeps cover equal walls without slip)", "given")
+        n = self.values["numerics"]
+        if self.values["si"]["enabled"]:
+            raise InputError("si.enabled", "false for a sweep (sweeps are dimensionless)", True)
         params = {name: self.values[s][k] for (s, k), name in SWEEPABLE.items()}
-        params = {k: (",".join(map(str, v)) if isinstance(v, list) else v) for k, v in params.items()}
-        return SweepSpec.from_inputs(plug_threshold=n["plug_threshold"], chunk_size=n["chunk_size"], **params)
+        try:
+            return SweepSpec.from_inputs(plug_threshold=n["plug_threshold"], chunk_size=n["chunk_size"], **params)
+        except InputError as exc:
+            raise _renamed(exc, False) from None
 
     def run(self, progress=True):
         """Solve (or sweep) the case and write its output; returns the solution or SweepResult."""
         n, out = self.values["numerics"], self.values["output"]
-        if not isinstance(self.values["transient"]["enabled"], bool):
-            raise InputError("transient.enabled", "true or false", self.values["transient"]["enabled"])
+        from .validate import switch
+
+        switch("transient.enabled", self.values["transient"]["enabled"])
         if self.values["transient"]["enabled"]:
             from .transient_output import run_transient_case
 
             return run_transient_case(self, progress=progress)
-        if out["format"] not in ("summary", "json", "csv"):
-            raise InputError("output.format", "summary, json or csv", out["format"])
+        from .validate import choice
+
+        choice("output.format", out["format"], ("summary", "json", "csv"))
+        if not isinstance(out["path"], str):
+            raise InputError("output.path", "a file name ('' for standard output)", out["path"])
         if self.is_sweep:
             from .sweep import run_sweep
 
@@ -269,13 +310,11 @@ class Case:
                 raise InputError("output.path", "a .nc file for a sweep", out["path"])
             return run_sweep(self.sweep_spec(), out["path"], csv=None, progress=progress)
         prob = self.problem()
-        if isinstance(n["points"], bool) or not isinstance(n["points"], int):
-            raise InputError("numerics.points", "an integer >= 3", n["points"])
-        try:
+        try:  # the numerics are checked by the solver (and named here by their keys)
             if self.values["si"]["enabled"]:
                 from .units import solve_si
 
-                return solve_si(prob, n_points=n["points"], method=n["method"])
+                return solve_si(prob, n_points=n["points"], method=n["method"], plug_threshold=n["plug_threshold"])
             from .solution import solve_steady
 
             return solve_steady(prob, method=n["method"], n_points=n["points"], plug_threshold=n["plug_threshold"])

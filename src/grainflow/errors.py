@@ -1,6 +1,31 @@
-"""Exception types of grainflow."""
+"""Exception types of grainflow.
+
+Both carry a one-line message: the command line prints it as it is (exit status 2 for
+:class:`InputError`, 1 for :class:`SolverError`), so no message may hold a line break
+or an unbounded dump of the offending value.
+"""
 
 from __future__ import annotations
+
+#: longest repr of an offending value inside a message (a huge array or a whole file is cut)
+MAX_VALUE_CHARS = 120
+
+
+def one_line(text: str, limit: int | None = None) -> str:
+    """``text`` with its line breaks folded into spaces (and cut to ``limit`` characters, if given)."""
+    out = " ".join(str(text).split())
+    if limit is not None and len(out) > limit:
+        out = out[: limit - 1] + "…"
+    return out
+
+
+def value_repr(value) -> str:
+    """A short one-line repr of an offending value for a message."""
+    try:
+        text = repr(value)
+    except Exception:  # noqa: BLE001 (a value whose repr fails is still reported)
+        text = f"<{type(value).__name__}>"
+    return one_line(text, MAX_VALUE_CHARS)
 
 
 class InputError(ValueError):
@@ -26,11 +51,10 @@ class InputError(ValueError):
         self.allowed = allowed
         self.value = value
         self.reason = reason
-        msg = f"{parameter} must be {allowed}; got {value!r}"
+        msg = f"{parameter} must be {one_line(allowed)}; got {value_repr(value)}"
         if reason:
-            msg += f" ({reason})"
+            msg += f" ({one_line(reason)})"
         super().__init__(msg)
-
 
     def renamed(self, parameter: str) -> "InputError":
         """The same error under another name (e.g. the case key behind an API parameter)."""
@@ -38,4 +62,7 @@ class InputError(ValueError):
 
 
 class SolverError(RuntimeError):
-    """A solver could not produce a solution it can vouch for."""
+    """A solver could not produce a solution it can vouch for (one-line message)."""
+
+    def __init__(self, message: str = ""):
+        super().__init__(one_line(message))

@@ -17,60 +17,93 @@ public name         paper       meaning
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, fields
 
+import numpy as np
+
 from .errors import InputError
+from .validate import Interval, real
 
 
-def _real(name: str, value, allowed: str, allow_inf: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        try:
-            value = float(value)  # numpy scalars, numeric strings from a CLI
-        except (TypeError, ValueError):
-            raise InputError(name, f"a real number in {allowed}", value) from None
-    value = float(value)
-    if not math.isfinite(value) and not (allow_inf and value == math.inf):
-        raise InputError(name, f"a finite real number in {allowed}", value)
-    return value
+@dataclass(frozen=True)
+class Parameter:
+    """Allowed range, units and meaning of one problem parameter."""
+
+    interval: Interval
+    units: str
+    description: str
+
+    @property
+    def allowed(self) -> str:
+        return str(self.interval)
 
 
-#: name -> (allowed range in words, test, units, description) of each problem parameter
-PARAMETER_RANGES = {
-    "gamma": ("[0, inf)", lambda v: v >= 0, "1", "grain-grain inelasticity gamma = b (1 - eps^2)"),
-    "delta": ("(0, 1)", lambda v: 0 < v < 1, "1", "grain diameter over channel width, d/h"),
-    "free_space": ("(0, 1)", lambda v: 0 < v < 1, "1", "free space Delta H = Delta h / h (empty width if packed)"),
-    "wall_restitution": ("[0, 1]", lambda v: 0 <= v <= 1, "1", "grain-wall restitution e_w (1: adiabatic wall)"),
-    "t": ("(0, inf)", lambda v: v > 0, "1", "pressure constant t of [4]"),
-    "q": ("(0, inf)", lambda v: v > 0, "1", "viscosity constant q of [5]"),
-    "r": ("(0, inf)", lambda v: v > 0, "1", "conductivity constant r of [6]"),
-    "a": ("(0, inf)", lambda v: v > 0, "1", "wall-loss constant a of [12]"),
-    "slip_length": ("[0, inf]", lambda v: v >= 0, "1",
-                    "wall slip length in grain diameters, u = c du/dy at the wall (Hui et al. 1984); 0: no slip, "
-                    "inf: a frictionless wall (no shear stress; transient solver only)"),
+_CONSTANT = Interval(1e-4, 1e4)
+#: name -> Parameter: the ranges in which the solvers are vouched for (tested over the whole box)
+PARAMETERS = {
+    "gamma": Parameter(Interval(0.0, 1e3), "1", "grain-grain inelasticity gamma = b (1 - eps^2)"),
+    "delta": Parameter(Interval(1e-6, 1.0, hi_open=True), "1", "grain diameter over channel width, d/h"),
+    "free_space": Parameter(Interval(1e-12, 1.0, hi_open=True), "1",
+                            "free space Delta H = Delta h / h (empty width if packed)"),
+    "wall_restitution": Parameter(Interval(0.0, 1.0), "1", "grain-wall restitution e_w (1: adiabatic wall)"),
+    "t": Parameter(_CONSTANT, "1", "pressure constant t of [4]"),
+    "q": Parameter(_CONSTANT, "1", "viscosity constant q of [5]"),
+    "r": Parameter(_CONSTANT, "1", "conductivity constant r of [6]"),
+    "a": Parameter(_CONSTANT, "1", "wall-loss constant a of [12]"),
+    "slip_length": Parameter(Interval(0.0, math.inf), "1",
+                             "wall slip length in grain diameters, u = c du/dy at the wall (Hui et al. 1984); 0: no "
+                             "slip, inf: a frictionless wall (no shear stress; transient solver only); finite values "
+                             "up to 1e6"),
 }
-
-
-def _check_as(name: str, base: str, value) -> float:
-    """Check ``value`` by the range of ``base`` but report it under ``name``."""
-    allowed, ok, _, _ = PARAMETER_RANGES[base]
-    v = _real(name, value, allowed, allow_inf=allowed.endswith("inf]"))
-    if not ok(v):
-        raise InputError(name, f"in {allowed}", value)
-    return v
+#: the wall at Y = 1, when it differs: checked by the range of the wall at Y = 0
+RIGHT_WALL = {"wall_restitution_right": "wall_restitution", "a_right": "a", "slip_length_right": "slip_length"}
+#: largest finite slip length (grain diameters): beyond it the wall is as good as frictionless
+MAX_FINITE_SLIP = 1e6
+#: smallest wall Robin coefficient a (1 - e_w^2)/(2 r delta) of elastic grains (gamma = 0): below it P0 is not
+#: representable in double precision
+MIN_ELASTIC_ROBIN = 1e-12
 
 
 def check_parameter(name: str, value) -> float:
     """One problem parameter as a float in its allowed range (InputError naming it otherwise).
 
-    The ranges are per parameter; the cross-parameter rules (no steady state for
-    elastic grains between adiabatic walls) are checked by :class:`ChannelProblem`.
+    ``name`` may be a parameter of the wall at Y = 1 (``wall_restitution_right``, ...),
+    checked by the range of its counterpart. The ranges are per parameter; the
+    cross-parameter rules are :func:`cross_parameter_status`.
     """
-    allowed, ok, _, _ = PARAMETER_RANGES[name]
-    v = _real(name, value, allowed, allow_inf=allowed.endswith("inf]"))
-    if not ok(v):
-        raise InputError(name, f"in {allowed}", value)
+    par = PARAMETERS[RIGHT_WALL.get(name, name)]
+    v = real(name, value, par.interval)
+    if name.startswith("slip_length") and MAX_FINITE_SLIP < v < math.inf:
+        raise InputError(name, f"a real number in [0, {MAX_FINITE_SLIP:g}] or inf", value)
     return v
+
+
+#: codes of :func:`cross_parameter_status` (0: a steady state exists and is representable)
+CROSS_STATUS = {
+    6: ("no_energy_sink", "gamma = 0 and e_w = 1 at both walls: elastic grains between adiabatic walls have no "
+                          "steady state"),
+    7: ("unrepresentable", f"gamma = 0 and a (1 - e_w^2)/(2 r delta) < {MIN_ELASTIC_ROBIN:g} at both walls: the "
+                           "walls remove too little energy for a steady state representable in double precision"),
+}
+
+
+def cross_parameter_status(gamma, delta, wall_restitution, r, a, wall_restitution_right=None, a_right=None):
+    """Codes of the cross-parameter rules (0, or a key of :data:`CROSS_STATUS`), elementwise over arrays.
+
+    The one statement of these rules: :class:`ChannelProblem` raises on them, a sweep
+    records them as the status of its points.
+    """
+    g = np.asarray(gamma, dtype=float)
+    e0 = np.asarray(wall_restitution, dtype=float)
+    e1 = e0 if wall_restitution_right is None else np.asarray(wall_restitution_right, dtype=float)
+    a0 = np.asarray(a, dtype=float)
+    a1 = a0 if a_right is None else np.asarray(a_right, dtype=float)
+    den = 2.0 * np.asarray(r, dtype=float) * np.asarray(delta, dtype=float)
+    k = np.maximum(a0 * (1.0 - e0**2), a1 * (1.0 - e1**2)) / den
+    elastic = g == 0
+    no_sink = elastic & (e0 == 1) & (e1 == 1)
+    out = np.where(no_sink, 6, np.where(elastic & (k < MIN_ELASTIC_ROBIN), 7, 0))
+    return out.astype(np.int8)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -91,27 +124,32 @@ class ChannelProblem:
     Parameters
     ----------
     gamma : float
-        Inelasticity γ ≥ 0 (0: elastic grains).
+        Inelasticity γ in [0, 1e3] (0: elastic grains; b(1 − ε²) ≤ b for real grains).
     delta : float
-        Grain diameter over channel width, 0 < δ < 1.
+        Grain diameter over channel width, 1e-6 ≤ δ < 1.
     free_space : float
-        Free-space parameter ΔH = Δh/h, 0 < ΔH < 1.
+        Free-space parameter ΔH = Δh/h, 1e-12 ≤ ΔH < 1.
     wall_restitution : float
         Grain-wall restitution e_w in [0, 1] of the wall at Y = 0 (and of both walls
         unless ``wall_restitution_right`` is given); 1 is an adiabatic wall, allowed
         only with γ > 0 or a dissipative other wall (otherwise nothing removes the heat
         and no steady state exists).
     t, q, r, a : float
-        Positive constants of the pressure, viscosity, conductivity and wall loss
-        (``a`` of the wall at Y = 0, and of both unless ``a_right`` is given).
+        Order-one constants of the pressure, viscosity, conductivity and wall loss, in
+        [1e-4, 1e4] (``a`` of the wall at Y = 0, and of both unless ``a_right`` is given).
     slip_length : float
         Partial slip of Hui, Haff, Ungar & Jackson (1984), u = c du/dy at the wall
         (y into the flow), as the slip length c/d in grain diameters (0: no slip; see
         :func:`grainflow.model.slip_length_from_diffuse_fraction`). It changes only
-        the flow velocity (and, for unequal walls, Σ0).
+        the flow velocity (and, for unequal walls, Σ0). In [0, 1e6], or inf for a
+        frictionless wall (transient solver only).
     wall_restitution_right, a_right, slip_length_right : float, optional
-        The wall at Y = 1, when it differs (DESIGN.md §2: Σ0 is then fixed by the
-        velocity conditions at both walls).
+        The wall at Y = 1, when it differs (Σ0 is then fixed by the velocity
+        conditions at both walls; docs/model.md, "Unequal walls and wall slip").
+
+    Every value goes through :mod:`grainflow.validate` (booleans and non-ASCII digit
+    strings are refused; NaN never passes); these ranges are the box over which the
+    solvers are tested, corners included (tests/test_edges.py).
 
     Raises
     ------
@@ -134,29 +172,23 @@ class ChannelProblem:
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
-        for name in PARAMETER_RANGES:
+        for name in PARAMETERS:
             set_(name, check_parameter(name, getattr(self, name)))
         # the wall at Y = 1: the same as the wall at Y = 0 unless given
-        for name, base in (("wall_restitution_right", "wall_restitution"), ("a_right", "a"),
-                           ("slip_length_right", "slip_length")):
+        for name in RIGHT_WALL:
             v = getattr(self, name)
             # None stays None (the wall at Y = 1 follows the wall at Y = 0, also after dataclasses.replace)
-            set_(name, None if v is None else _check_as(name, base, v))
-        g = self.gamma
-        if g == 0 and self.wall_restitution == 1 and self.restitution_right == 1:
-            raise InputError(
-                "wall_restitution",
-                "in [0, 1) when gamma = 0 (at one wall at least)",
-                self.wall_restitution,
-                "elastic grains between adiabatic walls have no energy sink: no steady state",
-            )
-        # Avoid the classic near-degenerate corner: wall_robin ~ 0 and beta ~ 0 make P0
-        # overflow; such a channel has no meaningful steady state in double precision.
-        if self.beta == 0 and max(self.wall_robin, self.wall_robin_right) < 1e-12:
-            raise InputError(
-                "wall_restitution", "at most 1 - 1e-12 when gamma = 0", self.wall_restitution,
-                "the walls remove too little energy for a representable steady state",
-            )
+            set_(name, None if v is None else check_parameter(name, v))
+        code = int(cross_parameter_status(self.gamma, self.delta, self.wall_restitution, self.r, self.a,
+                                          self.restitution_right, self.a_right_wall))
+        if code == 6:
+            raise InputError("wall_restitution", "in [0, 1) when gamma = 0 (at one wall at least)",
+                             self.wall_restitution,
+                             "elastic grains between adiabatic walls have no energy sink: no steady state")
+        if code == 7:
+            raise InputError("wall_restitution", f"such that a (1 - e_w^2)/(2 r delta) >= {MIN_ELASTIC_ROBIN:g} at "
+                             "one wall when gamma = 0", self.wall_restitution,
+                             "the walls remove too little energy for a steady state representable in double precision")
 
     # ---- derived dimensionless groups -------------------------------------------------
     @property

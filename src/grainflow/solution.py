@@ -38,11 +38,13 @@ from functools import cached_property, lru_cache
 import numpy as np
 from scipy.interpolate import BPoly
 
+from . import validate
 from .errors import InputError, SolverError
-from .problem import ChannelProblem
+from .problem import PARAMETERS, RIGHT_WALL, ChannelProblem
 from .steady import DEFAULT_METHOD, METHODS
 from .steady import fast
 from .steady.mode import PrincipalMode
+from .validate import Interval
 
 #: Scalar outputs: name -> (description, units)
 SCALARS = {
@@ -130,9 +132,7 @@ class ChannelSolution:
 
     def evaluate(self, y):
         """Profiles V, U, S at arbitrary points ``y`` in [0, 1] (see :func:`grainflow.steady.fast.interpolate_mode`)."""
-        y = np.asarray(y, dtype=float)
-        if np.any((y < 0) | (y > 1)) or not np.all(np.isfinite(y)):
-            raise InputError("y", "in [0, 1]", y)
+        y = validate.real_array("y", y, Interval(0.0, 1.0))
         yy = np.atleast_1d(y).ravel()
         v, u = _profiles(self._running, self.mode.eigenvalue, self.problem.beta, yy)
         v, u = v.reshape(y.shape), u.reshape(y.shape)
@@ -169,8 +169,27 @@ class ChannelSolution:
         return json.dumps(self.to_dict(), allow_nan=False, **kw)
 
     def to_csv(self, path) -> None:
-        """Profiles as CSV columns, with the scalars as leading ``# name = value`` lines."""
+        r"""Profiles as CSV columns (y = Y, V, U, S = s/h, s/d), after leading comment lines.
+
+        The comment lines say how the file was made: ``# parameter <name> = <value>`` for
+        every parameter of the problem (both walls, resolved: a wall at Y = 1 that follows
+        the wall at Y = 0 is written with its values) and for the method and plug
+        threshold, then the scalars as ``# <name> = <value>``. ``grainflow fit`` takes the
+        recorded parameters as its start and fixed values; ``pandas.read_csv(path,
+        comment="#")`` and the csv module (after skipping ``#`` lines) read the profiles.
+        """
+        import dataclasses
+
+        p = self.problem
+        params = {f.name: getattr(p, f.name) for f in dataclasses.fields(p)}
+        params.update(wall_restitution_right=p.restitution_right, a_right=p.a_right_wall,
+                      slip_length_right=p.slip_right)
         with open(path, "w", newline="") as fh:
+            fh.write("# grainflow steady channel: y = Y = y/h, thermal_velocity V and flow_velocity U in sqrt(g h), "
+                     "gap S = s/h, gap_over_diameter s/d\n")
+            for k, v in params.items():
+                fh.write(f"# parameter {k} = {float(v)!r}\n")
+            fh.write(f"# parameter method = {self.method}\n# parameter plug_threshold = {float(self.plug_threshold)!r}\n")
             for k, v in self.scalars.items():
                 fh.write(f"# {k} = {v!r}\n")
             w = csv.writer(fh)
@@ -181,13 +200,19 @@ class ChannelSolution:
     def summary(self) -> str:
         """Readable multi-line summary."""
         p = self.problem
+        walls = f"wall_restitution={p.wall_restitution:g}" + ("" if p.symmetric else
+                                                              f" (wall at Y = 1: {p.restitution_right:g})")
+        if p.slip_length or p.slip_right:
+            walls += f" slip_length={p.slip_length:g}" + ("" if p.slip_right == p.slip_length else f"/{p.slip_right:g}")
         lines = [
             f"grainflow steady channel: gamma={p.gamma:g} delta={p.delta:g} free_space={p.free_space:g} "
-            f"wall_restitution={p.wall_restitution:g} (t={p.t:g} q={p.q:g} r={p.r:g} a={p.a:g}); method {self.method}",
+            f"{walls} (t={p.t:g} q={p.q:g} r={p.r:g} a={p.a:g}"
+            + ("" if p.a_right_wall == p.a else f"/{p.a_right_wall:g}") + f"); method {self.method}",
         ]
+        width = max(len(k) for k in SCALARS)
         for k in SCALARS:
             v = self.scalars[k]
-            lines.append(f"  {k:32s} {v:.10g}   {SCALARS[k][0]}")
+            lines.append(f"  {k:{width}s}  {v:>17.10g}   {SCALARS[k][0]}")
         lines += [f"  WARNING: {w}" for w in self.warnings] or ["  all model assumptions hold (s << d, binary collisions, continuum)"]
         return "\n".join(lines)
 
@@ -217,41 +242,81 @@ def _output_grid(n):
     return y
 
 
+#: numerical options of each method: name -> check (the value as the method takes it, or InputError)
+_STEPS = Interval(1.0, 64.0)
+SOLVER_OPTIONS = {
+    "fast": {"steps_per_phase": lambda v: validate.real("steps_per_phase", v, _STEPS),
+             "rtol": lambda v: validate.real("rtol", v, Interval(0.0, 1e-6))},
+    "magnus": {"steps_per_phase": lambda v: validate.real("steps_per_phase", v, _STEPS),
+               "xtol": lambda v: validate.real("xtol", v, Interval(0.0, 1e-6)),
+               "estimate_error": lambda v: validate.switch("estimate_error", v)},
+    "shooting": {"steps_per_phase": lambda v: validate.real("steps_per_phase", v, _STEPS),
+                 "max_amplification": lambda v: validate.real("max_amplification", v, Interval(1.0, 300.0))},
+}
+#: the options of the unequal-wall solver (method fast)
+TWO_WALL_OPTIONS = ("steps_per_phase",)
+#: largest output grid (8 bytes a point for each of five profiles)
+MAX_POINTS = 1_000_001
+
+
+def check_numerics(problem, method, n_points, plug_threshold, options) -> dict:
+    """The numerical arguments of :func:`solve_steady`, validated; returns the method's options.
+
+    An option the method does not take is an error naming it (with the nearest
+    problem parameter or option, for a misspelling), never silently ignored.
+    """
+    if not isinstance(problem, ChannelProblem):
+        raise InputError("problem", "a grainflow.ChannelProblem", type(problem).__name__)
+    validate.choice("method", method, METHODS)
+    validate.integer("n_points", n_points, 3, MAX_POINTS, "an integer number of output points")
+    validate.real("plug_threshold", plug_threshold, Interval(0.0, 1.0, lo_open=True, hi_open=True))
+    allowed = SOLVER_OPTIONS[method] if problem.symmetric else {k: SOLVER_OPTIONS["fast"][k] for k in TWO_WALL_OPTIONS}
+    out = {}
+    for name, value in options.items():
+        if name not in allowed:
+            known = [*PARAMETERS, *RIGHT_WALL, "method", "n_points", "plug_threshold", *allowed]
+            where = f"method {method!r}" if problem.symmetric else "unequal walls"
+            hint = validate.suggest(name, known)
+            raise InputError(name, f"a problem parameter or an option of the solver ({where} takes: "
+                             f"{', '.join(allowed)})", value, hint)
+        out[name] = allowed[name](value)
+    return out
+
+
 def solve_steady(problem: ChannelProblem, *, method: str = DEFAULT_METHOD, n_points: int = 201,
                  plug_threshold: float = 0.01, **options) -> ChannelSolution:
-    """Solve the steady symmetric channel.
+    """Solve the steady channel (equal or unequal walls).
 
     Parameters
     ----------
     problem : ChannelProblem
     method : str
-        A key of :data:`grainflow.steady.METHODS`.
+        A key of :data:`grainflow.steady.METHODS` (unequal walls: ``fast`` only).
     n_points : int
-        Points of the uniform output grid on [0, 1] (≥ 3, odd keeps the centreline on the grid).
+        Points of the uniform output grid on [0, 1], in [3, 1000001] (odd keeps the
+        centreline on the grid).
     plug_threshold : float
-        The plug is where V < plug_threshold · max V (granular temperature below
-        plug_threshold² of its maximum): there grains are in lasting contact
+        In (0, 1). The plug is where V < plug_threshold · max V (granular temperature
+        below plug_threshold² of its maximum): there grains are in lasting contact
         and the binary-collision hypothesis fails.
     **options
-        Passed to the method (e.g. ``steps_per_phase``).
+        The method's own options (:data:`SOLVER_OPTIONS`: ``steps_per_phase`` in [1, 64]
+        for every method, ``rtol`` of ``fast``, ...). Any other name is an error.
 
     Raises
     ------
     InputError
-        Bad numerics arguments.
+        Bad numerics arguments (a wrong type, a value out of range, an unknown option).
     SolverError
         The method could not vouch for a solution (its message says why).
     """
-    if method not in METHODS:
-        raise InputError("method", "one of " + ", ".join(METHODS), method)
-    if isinstance(n_points, bool) or not isinstance(n_points, (int, np.integer)) or n_points < 3:
-        raise InputError("n_points", "an integer >= 3", n_points)
-    if not (isinstance(plug_threshold, (int, float)) and 0 < plug_threshold < 1):
-        raise InputError("plug_threshold", "in (0, 1)", plug_threshold)
+    options = check_numerics(problem, method, n_points, plug_threshold, options)
+    n_points = int(n_points)
+    plug_threshold = float(plug_threshold)
     if math.isinf(problem.slip_length) or math.isinf(problem.slip_right):
         raise SolverError("no steady state: a frictionless wall (slip_length = inf) carries no shear stress, "
                           "so nothing holds the grains up against gravity (use grainflow transient)")
-    y = _output_grid(int(n_points))
+    y = _output_grid(n_points)
     if not problem.symmetric:
         if method != "fast":
             raise InputError("method", "fast when the walls differ", method)
@@ -319,6 +384,23 @@ def _symmetric_solution(problem, mode, y, v, u, gap, gap_d, scalars, warnings, p
     return sol
 
 
+def _two_wall_error(beta, k0, k1, c0, c1, steps_per_phase, res) -> float:
+    """Relative eigenvalue error of a converged unequal-wall mode, as for equal walls: the same root on
+    meshes with half the steps (from the converged state; failing that, by continuation; failing that,
+    on meshes with 1.5 times the steps). The estimate never discards the converged solution."""
+    from .steady.asymmetric import solve_two_walls
+
+    start = (res["eigenvalue"], res["sigma0"], res["slope"])
+    for spp, st in ((steps_per_phase / 2, start), (steps_per_phase / 2, None), (1.5 * steps_per_phase, start)):
+        try:
+            other = solve_two_walls(beta, k0, k1, slip0=c0, slip1=c1, steps_per_phase=spp, start=st)
+        except SolverError:
+            continue
+        # the half-step mesh bounds the error (sixth order: ~60x conservative); a finer one only estimates it
+        return abs(other["eigenvalue"] / res["eigenvalue"] - 1) * (1.0 if spp < steps_per_phase else 64.0)
+    return math.nan
+
+
 def _build_two_walls(problem: ChannelProblem, y, plug_threshold, steps_per_phase) -> ChannelSolution:
     """Unequal walls: the mode of :func:`grainflow.steady.asymmetric.solve_two_walls` and all derived quantities."""
     from .steady.asymmetric import solve_two_walls
@@ -327,10 +409,7 @@ def _build_two_walls(problem: ChannelProblem, y, plug_threshold, steps_per_phase
     c0, c1 = problem.slip_coefficient, problem.slip_coefficient_right
     res = solve_two_walls(beta, k0, k1, slip0=c0, slip1=c1, steps_per_phase=steps_per_phase)
     mu, sigma0 = res["eigenvalue"], res["sigma0"]
-    # error estimate as for equal walls: the same root on meshes with half the steps
-    coarse = solve_two_walls(beta, k0, k1, slip0=c0, slip1=c1, steps_per_phase=steps_per_phase / 2,
-                             start=(mu, sigma0, res["slope"]))
-    err = abs(coarse["eigenvalue"] / mu - 1)
+    err = _two_wall_error(beta, k0, k1, c0, c1, steps_per_phase, res)
     t, q, r, dlt, g_ = problem.t, problem.q, problem.r, problem.delta, problem.gamma
     halves, ints, maxima = [], [], []
     for xs, phi, dphi in res["halves"]:
@@ -390,7 +469,7 @@ def _build_two_walls(problem: ChannelProblem, y, plug_threshold, steps_per_phase
         dphi=np.concatenate((-d1[::-1], d0[1:])), method="fast", success=True,
         message="principal mode with unequal walls (no zero on either side)", n_shots=0,
         info={"sigma0": sigma0, "slope": res["slope"], "residual": res["residual"],
-              "n_continuation": res["n_continuation"]})
+              "n_continuation": res["n_continuation"], "truncated": res["truncated"]})
     interval = (sigma0 - xp0, sigma0 + xp1)
     sol = ChannelSolution(problem=problem, mode=mode, y=y, thermal_velocity=v, flow_velocity=u, gap=gap,
                           gap_over_diameter=gap / dlt, scalars=scalars,

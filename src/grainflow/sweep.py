@@ -35,12 +35,17 @@ import numpy as np
 
 from . import __version__
 from .errors import InputError
-from .problem import PARAMETER_RANGES, check_parameter
+from . import validate
+from .problem import PARAMETERS, RIGHT_WALL, check_parameter, cross_parameter_status
 from .solution import SCALARS
 from .steady import fast
+from .validate import Interval
 
-PARAMS = fast.PARAM_ORDER
-DEFAULTS = {"t": 1.0, "q": 1.0, "r": 1.0, "a": 1.0}
+#: every parameter of a ChannelProblem, in the order of the dimensions of a sweep file
+PARAMS = fast.PARAM_ORDER + ("slip_length", "wall_restitution_right", "a_right", "slip_length_right")
+DEFAULTS = {"t": 1.0, "q": 1.0, "r": 1.0, "a": 1.0, "slip_length": 0.0}
+#: parameters of the wall at Y = 1: when not given, that wall is the wall at Y = 0 (and the file has no coordinate)
+FOLLOWS = dict(RIGHT_WALL)
 
 #: status code -> (flag meaning, reason) of each point
 STATUS = {
@@ -49,9 +54,11 @@ STATUS = {
     2: ("no_convergence", fast.STATUS[2]),
     3: ("not_principal", fast.STATUS[3]),
     4: ("non_finite", fast.STATUS[4]),
-    6: ("no_energy_sink", "gamma = 0 and e_w = 1: elastic grains between adiabatic walls have no steady state"),
-    7: ("unrepresentable", "gamma = 0 and e_w > 1 - 1e-12: the wall removes too little energy for a steady state "
-                           "representable in double precision"),
+    6: ("no_energy_sink", "gamma = 0 and e_w = 1 at both walls: elastic grains between adiabatic walls have no "
+                          "steady state"),
+    7: ("unrepresentable", "gamma = 0 and a (1 - e_w^2)/(2 r delta) < 1e-12 at both walls: the walls remove too "
+                           "little energy for a steady state representable in double precision"),
+    8: ("no_convergence_two_walls", "unequal walls: Newton's method for (P0, Sigma0) did not converge"),
 }
 #: model-validity flags: name -> (description, test on the scalars)
 FLAGS = {
@@ -126,28 +133,36 @@ class SweepSpec:
 
     @classmethod
     def from_inputs(cls, plug_threshold=0.01, chunk_size=20000, **params):
-        """Build from parameter specs (values, lists or range strings); missing constants default to 1."""
-        unknown = set(params) - set(PARAMS)
-        if unknown:
-            raise InputError(sorted(unknown)[0], "one of " + ", ".join(PARAMS), "(unknown parameter)")
+        """Build from parameter specs (values, lists or range strings).
+
+        Missing constants default to 1 and the slip length to 0; a parameter of the wall at
+        Y = 1 not given makes that wall the wall at Y = 0.
+        """
+        for name in params:
+            if name not in PARAMS:
+                raise InputError(name, "a parameter of the problem: " + ", ".join(PARAMS), params[name],
+                                 validate.suggest(name, PARAMS))
         vals = {}
         for name in PARAMS:
             if name not in params or params[name] is None:
+                if name in FOLLOWS:
+                    continue
                 if name not in DEFAULTS:
-                    raise InputError(name, f"given (a value, list or range in {PARAMETER_RANGES[name][0]})", None)
+                    raise InputError(name, f"given (a value, list or range in {PARAMETERS[name].allowed})", None)
                 vals[name] = (DEFAULTS[name],)
             else:
                 vals[name] = parse_values(name, params[name])
-        if not (isinstance(plug_threshold, (int, float)) and 0 < plug_threshold < 1):
-            raise InputError("plug_threshold", "in (0, 1)", plug_threshold)
-        if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
-            raise InputError("chunk_size", "an integer >= 1", chunk_size)
-        return cls(values=vals, plug_threshold=float(plug_threshold), chunk_size=int(chunk_size))
+                if name.startswith("slip_length") and math.inf in vals[name]:
+                    raise InputError(name, "finite in a steady sweep", params[name],
+                                     "inf is a frictionless wall, which has no steady state (grainflow transient)")
+        plug_threshold = validate.real("plug_threshold", plug_threshold, Interval(0.0, 1.0, lo_open=True, hi_open=True))
+        chunk_size = validate.integer("chunk_size", chunk_size, 1, 10**7)
+        return cls(values=vals, plug_threshold=plug_threshold, chunk_size=chunk_size)
 
     @property
     def dims(self) -> tuple:
-        """Swept parameters (more than one value), in the fixed order of PARAM_ORDER."""
-        return tuple(k for k in PARAMS if len(self.values[k]) > 1)
+        """Swept parameters (more than one value), in the fixed order of :data:`PARAMS`."""
+        return tuple(k for k in PARAMS if k in self.values and len(self.values[k]) > 1)
 
     @property
     def shape(self) -> tuple:
@@ -170,37 +185,75 @@ class SweepSpec:
         return hashlib.sha256(self.to_json().encode()).hexdigest()[:16]
 
     def chunk_params(self, k: int) -> np.ndarray:
-        """Parameter rows (columns in PARAM_ORDER) of the points of chunk ``k``."""
+        """Parameter rows (columns in :data:`PARAMS`) of the points of chunk ``k``.
+
+        A parameter of the wall at Y = 1 that was not given takes the column of its
+        counterpart at Y = 0.
+        """
         lo = k * self.chunk_size
         hi = min(lo + self.chunk_size, self.n_points)
         flat = np.arange(lo, hi, dtype=np.int64)
         rows = np.empty((hi - lo, len(PARAMS)))
         idx = np.unravel_index(flat, self.shape) if self.dims else ()
         for j, name in enumerate(PARAMS):
+            if name not in self.values:
+                rows[:, j] = rows[:, PARAMS.index(FOLLOWS[name])]
+                continue
             v = np.asarray(self.values[name])
             rows[:, j] = v[idx[self.dims.index(name)]] if name in self.dims else v[0]
         return rows
 
 
 def compute_chunk(spec_json: str, k: int, parallel: bool = True):
-    """Scalars and status of the points of chunk ``k`` (a task; picklable arguments only)."""
+    """Scalars and status of the points of chunk ``k`` (a task; picklable arguments only).
+
+    Points with equal walls go through the compiled batch kernel (slip added as in
+    :func:`grainflow.solution.solve_steady`: it shifts U by c U'(0)); points with unequal
+    walls through :func:`grainflow.solution.solve_steady`, one by one.
+    """
     spec = _spec_from_json(spec_json)
     rows = spec.chunk_params(k)
-    gamma, ew = rows[:, 0], rows[:, 3]
-    kappa = rows[:, 7] * (1 - ew**2) / (2 * rows[:, 6] * rows[:, 1])
-    bad6 = (gamma == 0) & (ew == 1)
-    bad7 = (gamma == 0) & ~bad6 & (kappa < 1e-12)  # the same rules as ChannelProblem
-    good = ~(bad6 | bad7)
+    col = {name: rows[:, j] for j, name in enumerate(PARAMS)}
+    status = cross_parameter_status(col["gamma"], col["delta"], col["wall_restitution"], col["r"], col["a"],
+                                    col["wall_restitution_right"], col["a_right"])
     values = np.full((rows.shape[0], len(SCALARS)), np.nan)
-    status = np.zeros(rows.shape[0], dtype=np.int8)
-    if good.any():
-        v, s = fast.solve_batch(rows[good], steps_per_phase=spec.steps_per_phase,
+    equal = ((col["wall_restitution_right"] == col["wall_restitution"]) & (col["a_right"] == col["a"])
+             & (col["slip_length_right"] == col["slip_length"]))
+    batch = (status == 0) & equal
+    if batch.any():
+        v, s = fast.solve_batch(rows[batch][:, :len(fast.PARAM_ORDER)], steps_per_phase=spec.steps_per_phase,
                                 plug_threshold=spec.plug_threshold, parallel=parallel)
-        values[good] = v
-        status[good] = s
-    status[bad6] = 6
-    status[bad7] = 7
+        _add_slip(v, col["slip_length"][batch], col["t"][batch], col["q"][batch])
+        values[batch] = v
+        status[batch] = s
+    for i in np.nonzero((status == 0) & ~equal)[0]:
+        values[i], status[i] = _two_wall_point(rows[i], spec)
     return k, values, status
+
+
+def _add_slip(values, slip, t, q):
+    """Equal walls with slip c/d: U moves up by U(0) = c U'(0) = (slip t / (2 q P0)) V0 (in place)."""
+    j = {name: i for i, name in enumerate(SCALARS)}
+    us = np.where(slip > 0, slip * t * values[:, j["wall_thermal_velocity"]] / (2.0 * q * values[:, j["pressure"]]), 0.0)
+    for name in ("center_flow_velocity", "max_flow_velocity", "mean_flow_velocity"):
+        values[:, j[name]] += us
+    for name in ("wall_slip_velocity", "wall_slip_velocity_right", "wall_slip_work"):
+        values[:, j[name]] = us
+
+
+def _two_wall_point(row, spec):
+    """Scalars and status of one point with unequal walls."""
+    from .errors import SolverError
+    from .problem import ChannelProblem
+    from .solution import solve_steady
+
+    kw = dict(zip(PARAMS, (float(x) for x in row)))
+    try:
+        sol = solve_steady(ChannelProblem(**kw), n_points=3, plug_threshold=spec.plug_threshold,
+                           steps_per_phase=spec.steps_per_phase)
+    except SolverError:
+        return np.nan, 8
+    return np.array([sol.scalars[name] for name in SCALARS]), 0
 
 
 def _spec_from_json(text: str) -> SweepSpec:
@@ -237,10 +290,60 @@ def _read_chunk(parts: Path, k: int):
         return z["values"], z["status"]
 
 
+def check_output_file(name: str, path: Path) -> Path:
+    """An output file path: not a folder, in a folder that exists (InputError naming ``name`` otherwise)."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(name, "a file path, not a folder", str(path), "it is a folder")
+    if not path.parent.is_dir():
+        raise InputError(name, "a file path in an existing folder", str(path), f"there is no folder {path.parent}")
+    return path
+
+
+class _WorkFolderLock:
+    """An exclusive lock on a sweep's work folder, held while the sweep runs (released if the process dies).
+
+    Two sweeps writing the same output would otherwise share the chunks folder, and the
+    first to finish would delete it under the other.
+    """
+
+    def __init__(self, out: Path, parts: Path):
+        self.out, self.parts, self.fh = out, parts, None
+
+    def acquire(self):
+        self.parts.mkdir(parents=True, exist_ok=True)
+        self.fh = open(self.parts / ".lock", "a+")
+        try:
+            import fcntl
+        except ImportError:  # no advisory locks on this platform: run unlocked
+            return self
+        try:
+            fcntl.flock(self.fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self.fh.seek(0)
+            holder = self.fh.read().strip() or "another process"
+            self.fh.close()
+            self.fh = None
+            raise InputError("out", "an output that no other running sweep is writing", str(self.out),
+                             f"{holder} holds its work folder {self.parts}: wait for it to finish or choose "
+                             "another output") from None
+        self.fh.seek(0)
+        self.fh.truncate()
+        self.fh.write(f"sweep pid {os.getpid()}")
+        self.fh.flush()
+        return self
+
+    def release(self):
+        if self.fh is not None:
+            self.fh.close()  # closing releases the lock
+            self.fh = None
+
+
 def _prepare_parts(spec: SweepSpec, out: Path) -> Path:
     parts = out.with_name(out.name + ".parts")
     manifest = parts / "manifest.json"
-    if parts.exists():
+    chunks = list(parts.glob("chunk_*.npz")) if parts.exists() else []
+    if manifest.exists() or chunks:
         try:
             old = json.loads(manifest.read_text())
         except (OSError, ValueError):
@@ -249,7 +352,7 @@ def _prepare_parts(spec: SweepSpec, out: Path) -> Path:
             raise InputError("out", "a path whose work folder belongs to this sweep", str(out),
                              f"{parts} holds another sweep's chunks; delete it or choose another output")
     else:
-        parts.mkdir(parents=True)
+        parts.mkdir(parents=True, exist_ok=True)
         tmp = parts / ".manifest.tmp"
         tmp.write_text(json.dumps({"spec": spec.to_json(), "digest": spec.digest()}))
         os.replace(tmp, manifest)
@@ -277,23 +380,45 @@ def run_sweep(spec: SweepSpec, out, *, csv=None, workers=None, scheduler=None, p
         Replace an existing output file that belongs to another sweep.
     """
     t0 = time.perf_counter()
-    out = Path(out)
-    csv = Path(csv) if csv is not None else None
+    # every argument is checked before any file is touched
+    if not isinstance(spec, SweepSpec):
+        raise InputError("spec", "a grainflow.sweep.SweepSpec", type(spec).__name__)
+    out = check_output_file("out", out)
+    csv = check_output_file("csv", csv) if csv is not None else None
+    if workers is not None and scheduler is None:
+        import numba
+
+        workers = validate.integer("workers", workers, 1, numba.config.NUMBA_NUM_THREADS)
+    parts = out.with_name(out.name + ".parts")
     if out.exists():
         done = _completed_digest(out)
         if done == spec.digest():  # finished before (e.g. killed while cleaning up): nothing to compute
             if csv is not None and not csv.exists():
                 with open_sweep(out) as ds:
                     _write_csv(ds.load(), csv)
-            parts = out.with_name(out.name + ".parts")
             if parts.exists():
-                shutil.rmtree(parts)
+                lock = _WorkFolderLock(out, parts)
+                try:
+                    lock.acquire()
+                    shutil.rmtree(parts)
+                except InputError:
+                    pass  # another run of the same sweep is finishing: its folder is its own
+                finally:
+                    lock.release()
             ds_status = _status_counts_from_file(out)
             return SweepResult(out, csv, spec.n_points, sum(v for k, v in ds_status.items() if k != 0), 0,
                                spec.n_chunks, time.perf_counter() - t0, ds_status)
         if not overwrite:
             raise InputError("out", "a new file (or pass overwrite)", str(out), "the file exists and holds another sweep")
     client = _connect(scheduler) if scheduler else None  # fail before touching any file
+    lock = _WorkFolderLock(out, parts).acquire()
+    try:
+        return _run_locked(spec, out, csv, workers, client, progress, parts, t0)
+    finally:
+        lock.release()
+
+
+def _run_locked(spec, out, csv, workers, client, progress, parts, t0):
     parts = _prepare_parts(spec, out)
     todo = [k for k in range(spec.n_chunks) if not (parts / f"chunk_{k:06d}.npz").exists()]
     reused = spec.n_chunks - len(todo)
@@ -329,9 +454,7 @@ def run_sweep(spec: SweepSpec, out, *, csv=None, workers=None, scheduler=None, p
 def _run_local(spec, spec_json, todo, parts, workers, bar):
     import numba
 
-    if workers is not None:
-        if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or not 1 <= workers <= numba.config.NUMBA_NUM_THREADS:
-            raise InputError("workers", f"an integer in [1, {numba.config.NUMBA_NUM_THREADS}]", workers)
+    if workers is not None:  # checked by run_sweep
         numba.set_num_threads(int(workers))
     for k in todo:
         _, values, status = compute_chunk(spec_json, k, parallel=True)
@@ -341,8 +464,17 @@ def _run_local(spec, spec_json, todo, parts, workers, bar):
 
 
 def _connect(scheduler):
-    from dask.distributed import Client
+    try:
+        from dask.distributed import Client
+    except ImportError as exc:  # an optional extra: a one-line message with the command that installs it
+        import importlib.util
 
+        if importlib.util.find_spec("dask") is None or importlib.util.find_spec("distributed") is None:
+            why = "Dask distributed is not installed"
+        else:  # installed but broken (e.g. dask and distributed of different releases)
+            why = "Dask distributed does not import: " + (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise InputError("scheduler", f"left out ({why})", scheduler,
+                         'to run on a scheduler: pip install "grainflow[cluster]"') from None
     try:
         return Client(scheduler, timeout="10s")
     except (OSError, ValueError, TypeError) as exc:  # unreachable or malformed address
@@ -397,8 +529,11 @@ def assemble(spec: SweepSpec, parts: Path):
         data[name] = (dims, f.astype(np.int8).reshape(shape), {"long_name": FLAGS[name], "units": "1"})
     coords = {}
     for name in PARAMS:
-        allowed, _, units, desc = PARAMETER_RANGES[name]
-        attrs = {"long_name": desc, "units": units, "allowed": allowed}
+        if name not in spec.values:
+            continue  # the wall at Y = 1 is the wall at Y = 0
+        par = PARAMETERS[FOLLOWS.get(name, name)]
+        desc = par.description + (" (the wall at Y = 1)" if name in FOLLOWS else "")
+        attrs = {"long_name": desc, "units": par.units, "allowed": par.allowed}
         v = np.asarray(spec.values[name], dtype=float)
         coords[name] = (name, v, attrs) if name in dims else ((), v[0], attrs)
     attrs = {
@@ -417,15 +552,21 @@ def _write_netcdf(ds, out: Path):
     # NetCDF-3 through scipy: no timestamps or library-version headers, so the bytes depend only on the data
     tmp = out.with_name(out.name + ".tmp")
     enc = {name: {"_FillValue": None} for name in ds.variables}
-    ds.to_netcdf(tmp, engine="scipy", format="NETCDF3_64BIT", encoding=enc)
-    os.replace(tmp, out)
+    try:
+        ds.to_netcdf(tmp, engine="scipy", format="NETCDF3_64BIT", encoding=enc)
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def _write_csv(ds, path: Path):
     tmp = path.with_name(path.name + ".tmp")
     df = ds.to_dataframe().reset_index()
-    df.to_csv(tmp, index=False, float_format="%.17g")
-    os.replace(tmp, path)
+    try:
+        df.to_csv(tmp, index=False, float_format="%.17g")
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def _completed_digest(out: Path):

@@ -34,8 +34,9 @@ from functools import lru_cache
 import numpy as np
 
 from .errors import InputError
-from .problem import ChannelProblem
+from .problem import ChannelProblem, check_parameter
 from .solution import ChannelSolution, solve_steady
+from .validate import Interval, real, to_float
 
 
 @lru_cache(maxsize=1)
@@ -52,9 +53,12 @@ def quantity(name: str, value, dimension: str, example: str, what: str):
 
     ureg = registry()
     allowed = f"a quantity with units of {what} (e.g. '{example}')"
+    if not isinstance(value, (str, ureg.Quantity)) or (isinstance(value, str) and not value.isascii()):
+        raise InputError(name, allowed, value)  # a bare number, a boolean, full-width digits: no units to read
     try:
-        q = value if isinstance(value, ureg.Quantity) else ureg.Quantity(str(value).strip())
-    except (pint.errors.PintError, ValueError, TypeError, AttributeError, SyntaxError):
+        q = value if isinstance(value, ureg.Quantity) else ureg.Quantity(value.strip())
+        float(q.magnitude)
+    except (pint.errors.PintError, ValueError, TypeError, AttributeError, SyntaxError, KeyError, OverflowError):
         raise InputError(name, allowed, value) from None
     if q.dimensionless and dimension != "[]":
         raise InputError(name, allowed, value, "units are missing")
@@ -66,17 +70,14 @@ def quantity(name: str, value, dimension: str, example: str, what: str):
     return q
 
 
-def _fraction(name, value, lo_open=True, hi_open=False):
+def _number(name, value) -> float:
+    """A dimensionless input: a number by the rules of :mod:`grainflow.validate`, or a dimensionless pint Quantity."""
     ureg = registry()
-    try:
-        q = value if isinstance(value, ureg.Quantity) else ureg.Quantity(str(value).strip())
-        if not q.dimensionless:
-            raise InputError(name, "a dimensionless number", value, f"it has units of {q.dimensionality}")
-        v = float(q.to("dimensionless").magnitude)
-    except InputError:
-        raise
-    except Exception:
-        raise InputError(name, "a dimensionless number", value) from None
+    if isinstance(value, ureg.Quantity):
+        if not value.dimensionless:
+            raise InputError(name, "a dimensionless number", value, f"it has units of {value.dimensionality}")
+        value = float(value.to("dimensionless").magnitude)
+    v = to_float(name, value, "a finite dimensionless number")
     if not math.isfinite(v):
         raise InputError(name, "a finite dimensionless number", value)
     return v
@@ -107,6 +108,14 @@ class PhysicalChannel:
         g (acceleration), default 9.81 m/s².
     b, t, q, r, a : float
         Model constants (γ = b(1 − ε²); the others as in ChannelProblem).
+    slip_length : float
+        Slip length of the walls in grain diameters, u = c du/dy (0: no slip), as in ChannelProblem.
+    wall_restitution_right, a_right, slip_length_right : float, optional
+        The wall at y = h, when it differs from the wall at y = 0.
+
+    Every dimensionless value goes through the same checks as :class:`ChannelProblem`'s
+    (:mod:`grainflow.validate`); a range the channel breaks in its dimensionless form (δ = d/h,
+    γ, ΔH) is reported under the physical input that sets it.
     """
 
     grain_diameter: object
@@ -123,6 +132,10 @@ class PhysicalChannel:
     q: float = 1.0
     r: float = 1.0
     a: float = 1.0
+    slip_length: float = 0.0
+    wall_restitution_right: float | None = None
+    a_right: float | None = None
+    slip_length_right: float | None = None
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
@@ -131,35 +144,49 @@ class PhysicalChannel:
         set_("grain_density", quantity("grain_density", self.grain_density, "[mass] / [length] ** 3", "2500 kg/m^3",
                                        "mass per volume"))
         set_("gravity", quantity("gravity", self.gravity, "[length] / [time] ** 2", "9.81 m/s^2", "acceleration"))
-        eps = _fraction("restitution", self.restitution)
-        if not 0 <= eps <= 1:
-            raise InputError("restitution", "in [0, 1]", self.restitution)
-        set_("restitution", eps)
-        ew = _fraction("wall_restitution", self.wall_restitution)
-        set_("wall_restitution", ew)
-        nmax = _fraction("max_packing", self.max_packing)
-        if not 0 < nmax <= 0.75:
-            raise InputError("max_packing", "in (0, 0.75] (at most close packing of spheres)", self.max_packing)
-        set_("max_packing", nmax)
+        set_("restitution", real("restitution", _number("restitution", self.restitution), Interval(0.0, 1.0)))
+        set_("max_packing", real("max_packing", _number("max_packing", self.max_packing),
+                                 Interval(0.0, 0.75, lo_open=True)))
         if (self.free_space is None) == (self.solid_fraction is None):
             raise InputError("free_space/solid_fraction", "one of the two (not both, not neither)",
                              (self.free_space, self.solid_fraction))
         if self.solid_fraction is not None:
-            nu = _fraction("solid_fraction", self.solid_fraction)
-            if not 0 < nu < nmax:
-                raise InputError("solid_fraction", f"in (0, max_packing = {nmax:.6g})", self.solid_fraction)
-            set_("solid_fraction", nu)
+            nmax = self.max_packing
+            set_("solid_fraction", real("solid_fraction", _number("solid_fraction", self.solid_fraction),
+                                        Interval(0.0, nmax, lo_open=True, hi_open=True)))
         else:
-            set_("free_space", _fraction("free_space", self.free_space))
-        for name in ("b", "t", "q", "r", "a"):
-            v = _fraction(name, getattr(self, name))
-            if not v > 0:
-                raise InputError(name, "in (0, inf)", getattr(self, name))
-            set_(name, v)
+            set_("free_space", check_parameter("free_space", _number("free_space", self.free_space)))
+        set_("b", real("b", _number("b", self.b), Interval(1e-4, 1e4)))
+        for name in ("wall_restitution", "t", "q", "r", "a", "slip_length"):
+            set_(name, check_parameter(name, _number(name, getattr(self, name))))
+        for name in ("wall_restitution_right", "a_right", "slip_length_right"):
+            v = getattr(self, name)
+            set_(name, None if v is None else check_parameter(name, _number(name, v)))
         d, h = self.grain_diameter.to("m").magnitude, self.channel_width.to("m").magnitude
         if not d < h:
             raise InputError("grain_diameter", "smaller than channel_width", f"{self.grain_diameter:~}")
-        self.problem  # validates the dimensionless problem (ranges of delta, free space, walls)
+        try:
+            self.problem  # the dimensionless problem: ranges of delta, gamma and Delta H, the walls together
+        except InputError as exc:
+            raise self._physical_error(exc) from None
+
+    def _physical_error(self, exc: InputError) -> InputError:
+        """An error of the dimensionless problem under the physical input behind it."""
+        from .problem import PARAMETERS
+
+        if exc.parameter == "delta":
+            lo, hi = PARAMETERS["delta"].interval.lo, 1.0
+            return InputError("channel_width", f"between {1 / hi:g} and {1 / lo:g} grain diameters (d/h in "
+                              f"{PARAMETERS['delta'].allowed})", f"{self.channel_width:~}",
+                              f"d/h = {exc.value:.3g} with grain_diameter = {self.grain_diameter:~}")
+        if exc.parameter == "gamma":
+            return InputError("restitution", f"such that gamma = b (1 - eps^2) is in {PARAMETERS['gamma'].allowed}",
+                              self.restitution, f"gamma = {exc.value:.3g} with b = {self.b:g}")
+        if exc.parameter == "free_space" and self.solid_fraction is not None:
+            return InputError("solid_fraction", f"such that Delta H = 1 - nu/nu_max is in "
+                              f"{PARAMETERS['free_space'].allowed}", self.solid_fraction,
+                              f"Delta H = {exc.value:.3g} with max_packing = {self.max_packing:.6g}")
+        return exc
 
     @property
     def delta(self) -> float:
@@ -180,7 +207,9 @@ class PhysicalChannel:
     def problem(self) -> ChannelProblem:
         """The dimensionless :class:`ChannelProblem` of this channel."""
         return ChannelProblem(gamma=self.gamma, delta=self.delta, free_space=self.free_space_parameter,
-                              wall_restitution=self.wall_restitution, t=self.t, q=self.q, r=self.r, a=self.a)
+                              wall_restitution=self.wall_restitution, t=self.t, q=self.q, r=self.r, a=self.a,
+                              slip_length=self.slip_length, wall_restitution_right=self.wall_restitution_right,
+                              a_right=self.a_right, slip_length_right=self.slip_length_right)
 
     @property
     def bulk_density(self):
@@ -218,21 +247,76 @@ class PhysicalSolution:
         out["warnings"] = list(self.solution.warnings)
         return out
 
+    def to_csv(self, path) -> None:
+        r"""Profiles in SI as CSV columns with their units in the header (``y [m]``, ``flow_velocity [m / s]``, ...).
+
+        Leading comment lines say how the file was made: ``# parameter <name> = <value>`` for
+        every input of the channel (quantities with their units, e.g. ``0.05 m``) and the
+        method; ``# model <name> = <value>`` for the dimensionless problem they give (γ, δ,
+        ΔH, both walls); then the quantities as ``# <name> = <value> <unit>``. ``grainflow fit``
+        reads the file as it is: the recorded channel gives the start values and the scale
+        (h, g) that converts the profiles to the model's variables. ``pandas.read_csv(path,
+        comment="#")`` reads the profiles.
+        """
+        import csv
+        import dataclasses
+
+        def text(v):
+            if v is None:
+                return "none"
+            if hasattr(v, "units"):  # a pint Quantity: exact magnitude and its unit (none if dimensionless)
+                return f"{float(v.magnitude)!r} {v.units:~}".rstrip()
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                return str(v)
+            return repr(float(v))
+
+        p = self.solution.problem
+        model = {f.name: getattr(p, f.name) for f in dataclasses.fields(p)}
+        model.update(wall_restitution_right=p.restitution_right, a_right=p.a_right_wall, slip_length_right=p.slip_right)
+        d = self.to_dict()
+        names = list(self.profiles)
+        with open(path, "w", newline="") as fh:
+            fh.write("# grainflow steady channel in SI: the profiles across the channel, y from the wall y = 0\n")
+            for f in dataclasses.fields(self.channel):
+                fh.write(f"# parameter {f.name} = {text(getattr(self.channel, f.name))}\n")
+            fh.write(f"# parameter method = {self.solution.method}\n")
+            for k, v in model.items():
+                fh.write(f"# model {k} = {text(v)}\n")
+            for k, q in self.quantities.items():
+                fh.write(f"# {k} = {text(q)}\n")
+            w = csv.writer(fh)
+            w.writerow([f"{n} [{d['units'][n]}]" for n in names])
+            for row in zip(*(np.asarray(self.profiles[n].magnitude) for n in names)):
+                w.writerow([repr(float(x)) for x in row])
+
     def summary(self) -> str:
         c = self.channel
+        p = c.problem
+        walls = f"e_w = {c.wall_restitution:g}" + ("" if p.symmetric else
+                                                   f" / {p.restitution_right:g} (wall at y = h)")
+        if p.slip_length or p.slip_right:
+            walls += f", slip {p.slip_length:g} d" + ("" if p.slip_right == p.slip_length else f" / {p.slip_right:g} d")
         lines = [f"grainflow channel in SI: d = {c.grain_diameter:~P}, h = {c.channel_width:~P}, "
-                 f"rho_s = {c.grain_density:~P}, eps = {c.restitution:g}, e_w = {c.wall_restitution:g} "
+                 f"rho_s = {c.grain_density:~P}, eps = {c.restitution:g}, {walls} "
                  f"(delta = {c.delta:.6g}, gamma = {c.gamma:.6g}, Delta H = {c.free_space_parameter:.6g})"]
+        width = max(len(k) for k in self.quantities)
         for k, q in self.quantities.items():
-            lines.append(f"  {k:34s} {q:.6g~P}")
+            lines.append(f"  {k:{width}s}  {float(q.magnitude):>13.6g} {q.units:~P}")
         lines += [f"  WARNING: {w}" for w in self.solution.warnings]
         return "\n".join(lines)
 
 
-def solve_si(channel: PhysicalChannel | None = None, *, n_points=201, method="fast", **params) -> PhysicalSolution:
-    """Solve a channel given in physical units (a :class:`PhysicalChannel` or its parameters)."""
+def solve_si(channel: PhysicalChannel | None = None, *, n_points=201, method="fast", plug_threshold=0.01,
+             **params) -> PhysicalSolution:
+    """Solve a channel given in physical units (a :class:`PhysicalChannel` or its parameters).
+
+    Equal or unequal walls, with or without slip; quantities ending in ``_right`` belong to
+    the wall at y = h (the others to the wall at y = 0).
+    """
+    if channel is not None and not isinstance(channel, PhysicalChannel):
+        raise InputError("channel", "a grainflow.units.PhysicalChannel", type(channel).__name__)
     ch = channel if channel is not None else PhysicalChannel(**params)
-    sol = solve_steady(ch.problem, method=method, n_points=n_points)
+    sol = solve_steady(ch.problem, method=method, n_points=n_points, plug_threshold=plug_threshold)
     ureg = registry()
     g = ch.gravity.to("m/s^2")
     h = ch.channel_width.to("m")
@@ -256,13 +340,20 @@ def solve_si(channel: PhysicalChannel | None = None, *, n_points=201, method="fa
     quantities = {
         "wall_pressure": s["pressure"] * pscale,
         "wall_shear_stress": s["zero_stress_position"] * pscale,
+        "wall_shear_stress_right": (1.0 - s["zero_stress_position"]) * pscale,
         "wall_thermal_velocity": s["wall_thermal_velocity"] * vscale,
+        "wall_thermal_velocity_right": s["wall_thermal_velocity_right"] * vscale,
         "center_flow_velocity": s["center_flow_velocity"] * vscale,
+        "max_flow_velocity": s["max_flow_velocity"] * vscale,
         "mean_flow_velocity": s["mean_flow_velocity"] * vscale,
+        "wall_slip_velocity": s["wall_slip_velocity"] * vscale,
+        "wall_slip_velocity_right": s["wall_slip_velocity_right"] * vscale,
         "discharge_per_depth": discharge,
         "wall_granular_temperature": (s["wall_thermal_velocity"] * vscale) ** 2 / 3,
         "shear_band_thickness": (s["shear_band_thickness"] * h).to("mm"),
+        "shear_band_thickness_right": (s["shear_band_thickness_right"] * h).to("mm"),
         "shear_band_thickness_grains": s["shear_band_thickness_grains"] * ureg.dimensionless,
+        "zero_stress_position": (s["zero_stress_position"] * h).to("mm"),
         "plug_width": (s["plug_fraction"] * h).to("mm"),
         "damping_length": (s["damping_length"] * h).to("mm") if math.isfinite(s["damping_length"]) else math.inf * ureg.mm,
         "mean_solid_fraction": mean_nu * ureg.dimensionless,

@@ -112,16 +112,62 @@ def run_dem_case(case, out=None, *, progress=True, overwrite=False, label=None, 
     return result, cmp
 
 
-def _write_profiles_csv(result, path):
-    """Bins inside the channel in the CSV format of ``grainflow fit`` (y, U, T = V²/3, ν with errors)."""
-    import pandas as pd
+def _write_profiles_csv(result, path, problem=None):
+    r"""The DEM profiles that the comparison fits, in the CSV format of ``grainflow fit``.
 
-    p = result.profiles
-    inside = (p["Y"] >= -1e-9) & (p["Y"] <= 1 + 1e-9)
-    v, ve = p["thermal_velocity"][inside], p["thermal_velocity_err"][inside]
-    pd.DataFrame({"y": p["Y"][inside].clip(0, 1), "flow_velocity": p["flow_velocity"][inside],
-                  "flow_velocity_err": p["flow_velocity_err"][inside], "granular_temperature": v**2 / 3,
-                  "granular_temperature_err": 2 * v * ve / 3}).to_csv(path, index=False)
+    Columns: y = Y = (y − d/2)/h, the flow velocity U = u/√(gh) and the granular temperature
+    T = V²/3 = v̄²/(3gh) with their standard errors, at the bins inside the channel that hold
+    grains: :func:`grainflow.dem.compare.profile_data`, whose error bars are the block
+    standard errors floored at 1 % of each profile's largest value, as the comparison's fit
+    weights them. (The DEM's solid fraction is not written: its density law in two
+    dimensions is not the model's ν = ν_max (1 + s/d)⁻³.)
+
+    Leading comment lines say how the file was made: ``# parameter dem_<name> = <value>`` for
+    the DEM channel and numerics, and ``# parameter <name> = <value>`` for the model problem
+    that ``grainflow fit`` starts from — ``problem`` if given (the case's), else the model
+    equivalents of the DEM channel: δ = d/h, γ = 1 − ε² (b = 1), ΔH = 1 − ν̄/ν_cell (when in
+    (0, 1)) and the wall restitutions.
+    """
+    import csv
+    import dataclasses
+
+    import numpy as np
+
+    from .channel import CELL_PACKING
+    from .compare import profile_data
+
+    data = profile_data(result)
+    ch = result.channel
+    if problem is not None:
+        params = {f.name: getattr(problem, f.name) for f in dataclasses.fields(problem)}
+        params.update(wall_restitution_right=problem.restitution_right, a_right=problem.a_right_wall,
+                      slip_length_right=problem.slip_right)
+    else:
+        params = {"gamma": 1.0 - ch.restitution**2, "delta": 1.0 / ch.width}
+        free = 1.0 - ch.solid_fraction / CELL_PACKING[ch.dimension]
+        if 0 < free < 1:
+            params["free_space"] = free
+        params["wall_restitution"] = ch.wall_restitution
+        if ch.wall_restitution_right is not None:
+            params["wall_restitution_right"] = ch.wall_restitution_right
+    cols = ("flow_velocity", "granular_temperature")
+    arrays = [data.y] + [a for k in cols for a in (data.values[k], data.errors[k])]
+    keep = np.all([np.isfinite(a) for a in arrays], axis=0)  # bins without grains have no values
+    with open(path, "w", newline="") as fh:
+        fh.write("# grainflow dem: profiles across the channel, y = Y = (y - d/2)/h, U = u/sqrt(g h), "
+                 "T = V^2/3 in g h; errors: block standard errors floored at 1 % of the largest value\n")
+        for group, obj in (("dem_", ch), ("dem_", result.numerics)):
+            for f in dataclasses.fields(obj):
+                v = getattr(obj, f.name)
+                fh.write(f"# parameter {group}{f.name} = {'none' if v is None else repr(v)}\n")
+        for k, v in params.items():
+            fh.write(f"# parameter {k} = {float(v)!r}\n")
+        fh.write("# parameter method = dem\n")
+        fh.write(f"# dem_outcome = {result.outcome}\n")
+        w = csv.writer(fh)
+        w.writerow(["y", *[c for k in cols for c in (k, k + "_err")]])
+        for row in zip(*(a[keep] for a in arrays)):
+            w.writerow([repr(float(x)) for x in row])
 
 
 def run_dem_cases(cases, outs, *, jobs=1, progress=True, overwrite=False):
