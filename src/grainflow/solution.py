@@ -386,12 +386,12 @@ def _symmetric_solution(problem, mode, y, v, u, gap, gap_d, scalars, warnings, p
 
 def _two_wall_error(beta, k0, k1, c0, c1, steps_per_phase, res) -> float:
     """Relative eigenvalue error of a converged unequal-wall mode, as for equal walls: the same root on
-    meshes with half the steps (from the converged state; failing that, by continuation; failing that,
-    on meshes with 1.5 times the steps). The estimate never discards the converged solution."""
+    meshes with half the steps (from the converged state; failing that, on meshes with 1.5 times the
+    steps). The estimate never discards the converged solution."""
     from .steady.asymmetric import solve_two_walls
 
     start = (res["eigenvalue"], res["sigma0"], res["slope"])
-    for spp, st in ((steps_per_phase / 2, start), (steps_per_phase / 2, None), (1.5 * steps_per_phase, start)):
+    for spp, st in ((steps_per_phase / 2, start), (1.5 * steps_per_phase, start)):
         try:
             other = solve_two_walls(beta, k0, k1, slip0=c0, slip1=c1, steps_per_phase=spp, start=st)
         except SolverError:

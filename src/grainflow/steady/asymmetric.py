@@ -153,7 +153,8 @@ def _residual(mu, sigma0, s, beta, k0, k1, spp, mesh_mu, jac=True, c0=0.0, c1=0.
 
     ``trunc``: a deep plug. Both halves then start inside it, at the same point, on the growing
     WKB solution (the two bands are coupled only through their amplitudes), and the third
-    unknown s is the log of the amplitude of the half towards Y = 1 relative to the other.
+    unknown s is the log of the amplitude of the half towards Y = 1 relative to the other; the
+    velocity condition fixes it in closed form, so its residual is s minus that value.
     Angles are scaled Prüfer angles of scale ``kp``.
     """
     none = np.empty(0)
@@ -178,6 +179,17 @@ def _residual(mu, sigma0, s, beta, k0, k1, spp, mesh_mu, jac=True, c0=0.0, c1=0.
                         dth_ds=0.0 if trunc else (-sign * math.exp(-2.0 * lg) / rho2 if lg < 300 else 0.0),
                         mom=mom, momp=sign * momp, psi=sign * pe, x_end=x_end, sign=sign))
     a, b = out
+    if trunc:
+        # the angles do not depend on the amplitude ratio, and the velocity condition is linear in exp(s):
+        # (M0 + W0) = exp(s) (M1 + W1) with the half towards Y = 1 at unit amplitude, solved exactly
+        raw_b = b["lg"] - s
+        s_opt = (math.log(a["mom"] + c0 * a["x_end"] * a["v"]) + a["lg"]
+                 - math.log(b["mom"] + c1 * b["x_end"] * b["v"]) - raw_b)
+        f = np.array([a["th"], b["th"], s - s_opt])
+        if not jac:
+            return f, out
+        j = np.array([[a["dth_dmu"], a["dth_dx"], 0.0], [b["dth_dmu"], -b["dth_dx"], 0.0], [0.0, 0.0, 1.0]])
+        return f, out, j
     # moments and slip terms in a common scale: M_i = mom_i exp(lg_i); W_i = c_i X_i phi_i(X_i)
     ea, eb = math.exp(a["lg"] - max(a["lg"], b["lg"])), math.exp(b["lg"] - max(a["lg"], b["lg"]))
     ma, mb = a["mom"] * ea, b["mom"] * eb
@@ -189,17 +201,12 @@ def _residual(mu, sigma0, s, beta, k0, k1, spp, mesh_mu, jac=True, c0=0.0, c1=0.
     # derivatives of N = ma - mb + wa - wb; d/d sigma0: x_end phi at each end (X1 = 1 - sigma0), slip terms
     dn_dx = (a["x_end"] * a["v"] + c0 * (a["v"] + a["x_end"] * a["w"])) * ea \
         + (b["x_end"] * b["v"] + c1 * (b["v"] + b["x_end"] * b["w"])) * eb
-    if trunc:  # d/d(log amplitude ratio): the half towards Y = 1 scales as exp(s)
-        dn_ds = -(mb + wb)
-    else:
-        dn_ds = (a["momp"] + c0 * a["x_end"] * a["psi"]) * ea - (b["momp"] + c1 * b["x_end"] * b["psi"]) * eb
+    dn_ds = (a["momp"] + c0 * a["x_end"] * a["psi"]) * ea - (b["momp"] + c1 * b["x_end"] * b["psi"]) * eb
     # d/d mu by a forward difference on the same (frozen) meshes
     eps = 1e-7 * mu
     nm = []
     for d, e, c in ((a, ea, c0), (b, eb, c1)):
         th, z, lg, v, w, _, mom, _, _ = _half(d["xs"], mu + eps, beta, d["sign"] * s, kp, False, none, none, none)
-        if trunc and d["sign"] < 0:
-            lg += s
         sc = math.exp(lg - d["lg"]) * e
         nm.append((mom + c * d["x_end"] * v) * sc)
     dn_dmu = ((nm[0] - nm[1]) - (ma - mb + wa - wb)) / eps
@@ -214,7 +221,15 @@ def _residual(mu, sigma0, s, beta, k0, k1, spp, mesh_mu, jac=True, c0=0.0, c1=0.
 def _newton(beta, k0, k1, spp, start, max_iter=60, c0=0.0, c1=0.0, kp=1.0, trunc=False):
     mu, sigma0, s = start
     opts = dict(c0=c0, c1=c1, kp=kp, trunc=trunc)
-    f, out, j = _residual(mu, sigma0, s, beta, k0, k1, spp, mu, **opts)
+
+    def resid(mu_, sig_, s_, jac):
+        r = _residual(mu_, sig_, s_, beta, k0, k1, spp, mu_, jac=jac, **opts)
+        if trunc and np.isfinite(r[0][2]):  # eliminate the amplitude ratio: a Newton iteration in (mu, Sigma0)
+            s_ = s_ - r[0][2]
+            r[0][2] = 0.0
+        return (s_, *r)
+
+    s, f, out, j = resid(mu, sigma0, s, True)
     for _ in range(max_iter):
         if not np.all(np.isfinite(j)) or not np.all(np.isfinite(f)):
             return None
@@ -227,7 +242,7 @@ def _newton(beta, k0, k1, spp, start, max_iter=60, c0=0.0, c1=0.0, kp=1.0, trunc
         while lam > 1e-4:
             mu_n, sig_n, s_n = mu + lam * step[0], sigma0 + lam * step[1], s + lam * step[2]
             if mu_n > 0 and 0.0 < sig_n < 1.0:
-                f_n, out_n = _residual(mu_n, sig_n, s_n, beta, k0, k1, spp, mu_n, jac=False, **opts)
+                s_n, f_n, out_n = resid(mu_n, sig_n, s_n, False)
                 if np.max(np.abs(f_n)) < (1 - 0.1 * lam) * norm0 + 1e-15:  # False for NaN
                     break
             lam *= 0.5
@@ -236,9 +251,11 @@ def _newton(beta, k0, k1, spp, start, max_iter=60, c0=0.0, c1=0.0, kp=1.0, trunc
         # mu relative to its distance from the Rayleigh bound beta / max(xi^2): in a thin band mu sits
         # within (4 beta)^(-1/3) of it, relatively, and the mode changes on that scale
         scale = mu - beta / max(sigma0, 1.0 - sigma0) ** 2
-        small = np.all(np.abs(lam * step) <= np.array([1e-13 * max(scale, 1e-300), 1e-13, 1e-13 * (1 + abs(s))]))
+        # (or within a few units in the last place of mu: in a thin band the angles reach round-off first)
+        tol_mu = max(1e-13 * max(scale, 1e-300), 4.0 * np.spacing(mu))
+        small = np.all(np.abs(lam * step) <= np.array([tol_mu, 1e-13, 1e-13 * (1 + abs(s))]))
         mu, sigma0, s = mu_n, sig_n, s_n
-        f, out, j = _residual(mu, sigma0, s, beta, k0, k1, spp, mu, **opts)
+        s, f, out, j = resid(mu, sigma0, s, True)
         if out is None:
             return None
         if small or np.max(np.abs(f)) < 1e-14:
@@ -272,35 +289,59 @@ def solve_two_walls(beta, kappa0, kappa1, *, slip0=0.0, slip1=0.0, steps_per_pha
     SolverError
         If Newton's method fails even with continuation in the wall coefficients.
     """
-    km = 0.5 * (kappa0 + kappa1)
+    kp = prufer_scale(beta, max(kappa0, kappa1))
+    # continuation in the target angles atan(kappa/k), not in kappa: walls that differ by orders of
+    # magnitude (an adiabatic wall and a dead one) then move in even steps of what the mode sees
+    ang0, ang1 = math.atan(kappa0 / kp), math.atan(kappa1 / kp)
+    ang_m = 0.5 * (ang0 + ang1)
+    km = kp * math.tan(ang_m)
     mu_sym = fast.principal_eigenvalue(beta, km)
     # a deep plug (the centre's mode below 1e-326 of the bands'): both halves start inside it
     trunc = bool(_plug_phase_left(0.0, mu_sym, beta) > PLUG_KEEP + PLUG_MARGIN)
-    opts = dict(kp=prufer_scale(beta, max(kappa0, kappa1)), trunc=trunc)
-    # continuation: from equal walls (exact start: the symmetric mode) to the wanted ones
-    n_steps = 1
+    opts = dict(kp=kp, trunc=trunc)
+    # continuation: from equal walls (exact start: the symmetric mode) to the wanted ones, in steps of the
+    # homotopy parameter lam that halve where Newton fails and grow where it succeeds; each step starts
+    # from the secant extrapolation of the last two solutions
+    cm = 0.5 * (slip0 + slip1)
+
+    def walls(lam):
+        if lam >= 1.0:
+            return kappa0, kappa1, slip0, slip1
+        return (kp * math.tan(ang_m + lam * (ang0 - ang_m)), kp * math.tan(ang_m + lam * (ang1 - ang_m)),
+                cm + lam * (slip0 - cm), cm + lam * (slip1 - cm))
+
+    n_steps = 0
     if start is not None:
         res = _newton(beta, kappa0, kappa1, steps_per_phase, start, c0=slip0, c1=slip1, **opts)
         if res is None:
             raise SolverError("unequal walls: Newton's method from the given start did not converge")
-        n_steps = 0
-    while 0 < n_steps <= 64:
-        state = (mu_sym, 0.5, 0.0)
-        ok = True
-        for i in range(1, n_steps + 1):
-            lam = i / n_steps
-            cm = 0.5 * (slip0 + slip1)
-            res = _newton(beta, km + lam * (kappa0 - km), km + lam * (kappa1 - km), steps_per_phase, state,
-                          c0=cm + lam * (slip0 - cm), c1=cm + lam * (slip1 - cm), **opts)
-            if res is None:
-                ok = False
-                break
-            state = res[:3]
-        if ok:
-            break
-        n_steps *= 4
-    if n_steps > 64:
-        raise SolverError("unequal walls: Newton's method for (P0, Sigma0) did not converge")
+    else:
+        lam, dlam = 0.0, 1.0
+        states = [(0.0, np.array([mu_sym, 0.5, 0.0]))]
+        res = None
+        while lam < 1.0:
+            target = min(1.0, lam + dlam)
+            guess = states[-1][1]
+            if len(states) > 1:  # secant predictor
+                (l0, x0), (l1, x1) = states[-2], states[-1]
+                guess = x1 + (x1 - x0) * (target - l1) / (l1 - l0)
+                if not 0.0 < guess[1] < 1.0 or not guess[0] > 0.0:
+                    guess = x1
+            k0_, k1_, c0_, c1_ = walls(target)
+            r = _newton(beta, k0_, k1_, steps_per_phase, tuple(guess), c0=c0_, c1=c1_, **opts)
+            if r is None and len(states) > 1:  # the plain last solution, before giving up on this step
+                r = _newton(beta, k0_, k1_, steps_per_phase, tuple(states[-1][1]), c0=c0_, c1=c1_, **opts)
+            n_steps += 1
+            if r is None:
+                dlam *= 0.5
+                if dlam < 1.0 / 1024 or n_steps > 60:
+                    raise SolverError("unequal walls: Newton's method for (P0, Sigma0) did not converge (continuation "
+                                      f"from equal walls stalled at {lam:.3g} of the way)")
+                continue
+            lam = target
+            states.append((lam, np.array(r[:3])))
+            res = r
+            dlam = min(2.0 * dlam, 1.0)
     mu, sigma0, s, f, out = res
     halves = []
     for d in out:
