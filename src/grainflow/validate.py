@@ -142,6 +142,13 @@ def real_array(name: str, value, interval: Interval) -> np.ndarray:
     allowed = f"real numbers in {interval}"
     if isinstance(value, (str, bytes)):
         raise InputError(name, allowed, value)
+    if isinstance(value, (list, tuple)):  # a boolean or a string inside a list would be cast silently
+        try:
+            items = np.asarray(value, dtype=object).ravel()
+        except Exception:  # noqa: BLE001
+            raise InputError(name, allowed, value) from None
+        if any(isinstance(x, (bool, np.bool_, str, bytes)) for x in items):
+            raise InputError(name, allowed, value)
     try:
         arr = np.asarray(value)
     except Exception:  # noqa: BLE001 (ragged lists and the like)
