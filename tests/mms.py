@@ -1,4 +1,4 @@
-"""A manufactured solution of the transient equations (DESIGN.md §3), written out by hand.
+"""A manufactured solution of the transient equations (docs/model.md, Transient flow), written out by hand.
 
 U*(Y, τ) = A(τ) sin(πY) (no slip),
 w*(Y, τ) = ln V* = B(τ) + ρ0 Y − (ρ0 + ρ1) Y²/2 + b(τ) cos 2πY  (w' = ρ0 at Y = 0, −ρ1 at Y = 1),

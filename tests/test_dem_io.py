@@ -270,7 +270,7 @@ def test_bad_dem_input_names_the_key(key, value, name):
 
 
 @pytest.mark.parametrize("argv,flag", [
-    (["dem.wall_gap=2"], "dem.wall_gap"), (["dem.dimension=1"], "dem.dimension"), (["--np", "0"], "dem.np"),
+    (["dem.wall_gap=2"], "dem.wall_gap"), (["dem.dimension=1"], "dem.dimension"), (["--np", "0"], "--np"),
     (["--np", "x"], "np"), (["--jobs", "0"], "jobs"), (["dem.fit=q,zz"], "dem.fit"),
     (["channel.gamma=1.2"], "channel.gamma"), (["dem.average_time=-1"], "dem.average_time"),
     (["dem.bogus=1"], "dem.bogus"), (["channel.delta=0.5"], "channel.delta"),
@@ -279,7 +279,8 @@ def test_dem_cli_bad_input_is_one_line_exit_2(argv, flag, capsys, tmp_path, monk
     from grainflow.cli import main
 
     monkeypatch.chdir(tmp_path)
-    assert main(["dem", *argv, "--no-progress"]) == 2
+    (tmp_path / "c.toml").write_text("[channel]\ndelta = 0.05\n")  # a DEM run needs a case file by name
+    assert main(["dem", "c.toml", *argv, "--no-progress"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and flag in err and "Traceback" not in err
 
@@ -289,9 +290,11 @@ def test_dem_without_lammps_says_how_to_get_it(capsys, tmp_path, monkeypatch):
 
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("GRAINFLOW_LAMMPS", str(tmp_path / "no-such-lmp"))
-    assert main(["dem", "channel.delta=0.1", "--no-progress"]) == 1
+    (tmp_path / "c.toml").write_text("[channel]\ndelta = 0.1\n")
+    assert main(["dem", "c.toml", "--no-progress"]) == 1
     err = capsys.readouterr().err
     assert "does not run" in err and len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.toml"]  # no output folder for a run that cannot start
 
 
 def test_rise_time_of_an_exponential_approach():

@@ -141,7 +141,7 @@ def test_fit_improves_on_the_case_constants(ci_run):
 
     _, out = ci_run
     fit = json.loads((out / "fit.json").read_text())
-    prof = pd.read_csv(out / "profiles.csv")
+    prof = pd.read_csv(out / "profiles.csv", comment="#")
     assert prof["y"].between(0, 1).all() and len(prof) >= 10
     case_problem = Case.load(out / "case.toml").problem()
     fitted = dataclasses.replace(case_problem, **{k: v for k, v in fit["values"].items() if k != "b"},

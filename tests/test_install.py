@@ -136,6 +136,7 @@ def test_dem_without_lammps_exits_1_with_one_line(tmp_path):
     assert len(err.splitlines()) == 1 and "Traceback" not in err, p.stderr
     assert err.startswith("grainflow dem: ") and 'pip install "grainflow[dem]"' in err
     assert "apt-get install lammps" in err and "GRAINFLOW_LAMMPS=/path/to/lmp" in err
+    assert not (tmp_path / "out").exists()  # nothing is written for a run that cannot start
 
 
 # ---- Dask distributed missing ---------------------------------------------------------------

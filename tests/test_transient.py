@@ -1,4 +1,4 @@
-"""Transient solver (DESIGN.md §3): manufactured solutions, steady limits, budget, stability, collapse."""
+"""Transient solver (docs/model.md, Transient flow): manufactured solutions, steady limits, budget, stability, collapse."""
 
 import math
 

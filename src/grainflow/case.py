@@ -67,7 +67,7 @@ SCHEMA = {
         "chunk_size": (20000, "points per chunk of a sweep"),
     },
     "transient": {
-        "enabled": (False, "true: `grainflow run` integrates in time (DESIGN.md section 3) instead of solving the steady state"),
+        "enabled": (False, "true: `grainflow run` integrates in time (docs/model.md, Transient flow) instead of solving the steady state"),
         "t_end": (1000.0, "last time, in units sqrt(h/g) (the run stops earlier at the steady state)"),
         "initial": ("rest", "rest (U = 0, uniform V) or steady (the steady solver's state)"),
         "initial_thermal_velocity": (None, "uniform V of a start from rest, units sqrt(gh) (default: the V of the steady pressure)"),

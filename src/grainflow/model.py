@@ -104,7 +104,7 @@ def damping_length(diameter, inelasticity_, r=1.0):
     """
     g = np.asarray(inelasticity_, dtype=float)
     with np.errstate(divide="ignore"):
-        return np.where(g > 0, diameter * np.sqrt(r / np.where(g > 0, g, 1.0)), np.inf)
+        return np.where(g > 0, diameter * np.sqrt(r) / np.sqrt(np.where(g > 0, g, 1.0)), np.inf)  # no overflow of r/g
 
 
 def slip_length_from_diffuse_fraction(diffuse_fraction: float, q: float = 1.0) -> float:

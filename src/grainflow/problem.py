@@ -240,7 +240,7 @@ class ChannelProblem:
     @property
     def damping_length(self) -> float:
         r"""Damping length [18] :math:`\Lambda = \delta\sqrt{r/\gamma}` in units of h (inf if γ = 0)."""
-        return self.delta * math.sqrt(self.r / self.gamma) if self.gamma > 0 else math.inf
+        return self.delta * math.sqrt(self.r) / math.sqrt(self.gamma) if self.gamma > 0 else math.inf
 
     def pressure_from_eigenvalue(self, mu: float) -> float:
         r""":math:`P_0 = t/(\delta\sqrt{q r \mu})` from the eigenvalue μ of

@@ -82,7 +82,9 @@ def parse_values(name: str, text, check=None) -> tuple:
     if isinstance(text, (int, float, np.floating, np.integer)) and not isinstance(text, bool):
         vals = [float(text)]
     elif isinstance(text, (list, tuple, np.ndarray)):
-        vals = list(text)
+        vals = list(np.asarray(text, dtype=object).ravel()) if isinstance(text, np.ndarray) else list(text)
+        if not vals:
+            raise InputError(name, "a value, or a list of at least one value", text)
     else:
         s = str(text).strip()
         form = "a value, a list a,b,c or a range start:stop:num[:log] (num >= 2 integer; log needs start, stop > 0)"

@@ -93,7 +93,7 @@ def run_dem_case(case, out=None, *, progress=True, overwrite=False, label=None, 
     if result.outcome != "steady":
         plot_series(result, out / "series.png")
     else:
-        _write_profiles_csv(result, out / "profiles.csv")
+        _write_profiles_csv(result, out / "profiles.csv", problem)
         cmp = compare(result, problem, fit_names)
         plot_comparison(cmp, out / "compare.png")
         plot_series(result, out / "series.png", cmp.startup)
@@ -179,6 +179,9 @@ def run_dem_cases(cases, outs, *, jobs=1, progress=True, overwrite=False):
         raise InputError("jobs", "an integer >= 1", jobs)
     for case in cases:  # every case is checked before any runs
         dem_setup(case)
+    from .lammps_io import find_lammps
+
+    find_lammps()  # no output folder is made for a run that cannot start
 
     def one(i):
         try:

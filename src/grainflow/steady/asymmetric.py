@@ -11,7 +11,7 @@ unknown :math:`Y = \Sigma_0`, the velocity maximum. In the stress coordinate
     \phi' + \kappa_0\phi = 0\ \text{at}\ \xi = \Sigma_0,\qquad
     \phi' - \kappa_1\phi = 0\ \text{at}\ \xi = \Sigma_0 - 1,
 
-and no slip at both walls fixes Σ0 (DESIGN.md §2): :math:`U(1) \propto \int_0^1(\Sigma_0 - Y)V\,dY = \int\xi\phi\,d\xi = 0`.
+and no slip at both walls fixes Σ0 (docs/model.md, Unequal walls): :math:`U(1) \propto \int_0^1(\Sigma_0 - Y)V\,dY = \int\xi\phi\,d\xi = 0`.
 
 Method. Shoot from the zero-stress point ξ = 0 outwards to both walls, where the
 wanted solution is the growing one on each side (stable however wide the plug):

@@ -185,7 +185,7 @@ def exact_solution(problem: ChannelProblem, y, mu_guess: float, digits: int = 20
 def weber_even_solution(problem: ChannelProblem, mu, xi, dps=None):
     r"""The even solution :math:`W(A, x) + W(A, -x)` (``mpmath.pcfw``) at ξ, as a check.
 
-    Precision ``dps`` defaults to the DESIGN rule 2.7·A + 20 digits.
+    Precision ``dps`` defaults to 2.7·A + 20 digits (Weber's W loses about 2.7·A digits to cancellation; docs/model.md, Closed forms).
     """
     dps = dps or int(2.7 * problem.beta / (2 * float(mp.sqrt(mu)))) + 20
     with mp.workdps(dps):

@@ -826,7 +826,7 @@ def derived_scalars(xs, phi, dphi, mu, gamma, delta, free_space, t, q, r, kappa,
     out[11] = 0.5 - xi_band
     out[12] = (0.5 - xi_band) / delta
     out[13] = 2.0 * xi_plug
-    out[14] = delta * math.sqrt(r / gamma) if gamma > 0.0 else math.inf
+    out[14] = delta * math.sqrt(r) / math.sqrt(gamma) if gamma > 0.0 else math.inf  # r/gamma overflows for subnormal gamma
     out[15] = 0.5 / p_wall
     out[16] = grad / delta
     out[17] = shear
