@@ -109,8 +109,8 @@ def test_api_in_range_problems_always_solve(data):
                                                                       "t", "q", "r", "a", "slip_length")}
     try:
         problem = grainflow.ChannelProblem(**kw)
-    except InputError as exc:
-        assert kw["gamma"] == 0 and "wall_restitution" in str(exc)
+    except InputError as exc:  # elastic or all but elastic grains between (all but) adiabatic walls
+        assert kw["gamma"] < 1e-280 and ("wall_restitution" in str(exc) or "gamma" in str(exc)), exc
         return
     assert_finite_solution(grainflow.solve_steady(problem, n_points=9))
 

@@ -62,6 +62,9 @@ MAX_FINITE_SLIP = 1e6
 #: smallest wall Robin coefficient a (1 - e_w^2)/(2 r delta) of elastic grains (gamma = 0): below it P0 is not
 #: representable in double precision
 MIN_ELASTIC_ROBIN = 1e-12
+#: smallest beta = gamma/(r delta^2) that is an energy sink on its own (walls below MIN_ELASTIC_ROBIN):
+#: a subnormal gamma underflows to beta = 0
+MIN_BETA = 1e-290
 
 
 def check_parameter(name: str, value) -> float:
@@ -82,8 +85,9 @@ def check_parameter(name: str, value) -> float:
 CROSS_STATUS = {
     6: ("no_energy_sink", "gamma = 0 and e_w = 1 at both walls: elastic grains between adiabatic walls have no "
                           "steady state"),
-    7: ("unrepresentable", f"gamma = 0 and a (1 - e_w^2)/(2 r delta) < {MIN_ELASTIC_ROBIN:g} at both walls: the "
-                           "walls remove too little energy for a steady state representable in double precision"),
+    7: ("unrepresentable", f"gamma/(r delta^2) < {MIN_BETA:g} and a (1 - e_w^2)/(2 r delta) < {MIN_ELASTIC_ROBIN:g} "
+                           "at both walls: grains and walls remove too little energy for a steady state "
+                           "representable in double precision"),
 }
 
 
@@ -98,11 +102,11 @@ def cross_parameter_status(gamma, delta, wall_restitution, r, a, wall_restitutio
     e1 = e0 if wall_restitution_right is None else np.asarray(wall_restitution_right, dtype=float)
     a0 = np.asarray(a, dtype=float)
     a1 = a0 if a_right is None else np.asarray(a_right, dtype=float)
-    den = 2.0 * np.asarray(r, dtype=float) * np.asarray(delta, dtype=float)
-    k = np.maximum(a0 * (1.0 - e0**2), a1 * (1.0 - e1**2)) / den
-    elastic = g == 0
-    no_sink = elastic & (e0 == 1) & (e1 == 1)
-    out = np.where(no_sink, 6, np.where(elastic & (k < MIN_ELASTIC_ROBIN), 7, 0))
+    rr, dd = np.asarray(r, dtype=float), np.asarray(delta, dtype=float)
+    k = np.maximum(a0 * (1.0 - e0**2), a1 * (1.0 - e1**2)) / (2.0 * rr * dd)
+    beta = g / (rr * dd * dd)
+    no_sink = (g == 0) & (e0 == 1) & (e1 == 1)
+    out = np.where(no_sink, 6, np.where((beta < MIN_BETA) & (k < MIN_ELASTIC_ROBIN), 7, 0))
     return out.astype(np.int8)
 
 
@@ -185,10 +189,14 @@ class ChannelProblem:
             raise InputError("wall_restitution", "in [0, 1) when gamma = 0 (at one wall at least)",
                              self.wall_restitution,
                              "elastic grains between adiabatic walls have no energy sink: no steady state")
-        if code == 7:
+        if code == 7 and self.gamma == 0:
             raise InputError("wall_restitution", f"such that a (1 - e_w^2)/(2 r delta) >= {MIN_ELASTIC_ROBIN:g} at "
                              "one wall when gamma = 0", self.wall_restitution,
                              "the walls remove too little energy for a steady state representable in double precision")
+        if code == 7:
+            raise InputError("gamma", f"such that gamma/(r delta^2) >= {MIN_BETA:g} when the walls remove almost no "
+                             f"energy (a (1 - e_w^2)/(2 r delta) < {MIN_ELASTIC_ROBIN:g})", self.gamma,
+                             "too little energy is removed for a steady state representable in double precision")
 
     # ---- derived dimensionless groups -------------------------------------------------
     @property

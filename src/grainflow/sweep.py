@@ -36,7 +36,7 @@ import numpy as np
 from . import __version__
 from .errors import InputError
 from . import validate
-from .problem import PARAMETERS, RIGHT_WALL, check_parameter, cross_parameter_status
+from .problem import CROSS_STATUS, PARAMETERS, RIGHT_WALL, check_parameter, cross_parameter_status
 from .solution import SCALARS
 from .steady import fast
 from .validate import Interval
@@ -54,10 +54,8 @@ STATUS = {
     2: ("no_convergence", fast.STATUS[2]),
     3: ("not_principal", fast.STATUS[3]),
     4: ("non_finite", fast.STATUS[4]),
-    6: ("no_energy_sink", "gamma = 0 and e_w = 1 at both walls: elastic grains between adiabatic walls have no "
-                          "steady state"),
-    7: ("unrepresentable", "gamma = 0 and a (1 - e_w^2)/(2 r delta) < 1e-12 at both walls: the walls remove too "
-                           "little energy for a steady state representable in double precision"),
+    6: CROSS_STATUS[6],  # the cross-parameter rules of ChannelProblem, one statement
+    7: CROSS_STATUS[7],
     8: ("no_convergence_two_walls", "unequal walls: Newton's method for (P0, Sigma0) did not converge"),
 }
 #: model-validity flags: name -> (description, test on the scalars)
