@@ -149,3 +149,43 @@ def test_cli_bad_input(tmp_path, args, flag):
     err = p.stderr.read().strip()
     assert len(err.splitlines()) == 1 and flag in err and "Traceback" not in err
     assert not (tmp_path / "x.nc").exists() and not (tmp_path / "x.nc.parts").exists()
+
+
+def test_sweeps_take_every_parameter(tmp_path):
+    # each wall's restitution and constant and the slip lengths: every point equals the single solve
+    spec = SweepSpec.from_inputs(gamma="0.02,0.1", delta="0.01", free_space="0.1", wall_restitution="0.5",
+                                 wall_restitution_right="0.5,0.9", a_right="1,2", slip_length="0,1.5",
+                                 slip_length_right="0.5")
+    assert set(spec.dims) == {"gamma", "wall_restitution_right", "a_right", "slip_length"}
+    res = run_sweep(spec, tmp_path / "w.nc", csv=tmp_path / "w.csv", progress=False)
+    assert res.n_failed == 0
+    with open_sweep(res.path) as ds:
+        assert ds["slip_length_right"].attrs["long_name"].endswith("(the wall at Y = 1)")
+        for g in (0.02, 0.1):
+            for er in (0.5, 0.9):
+                for ar in (1.0, 2.0):
+                    for sl in (0.0, 1.5):
+                        pt = ds.sel(gamma=g, wall_restitution_right=er, a_right=ar, slip_length=sl)
+                        sol = grainflow.solve(gamma=g, delta=0.01, free_space=0.1, wall_restitution=0.5,
+                                              wall_restitution_right=er, a_right=ar, slip_length=sl,
+                                              slip_length_right=0.5, n_points=3)
+                        for k in ("pressure", "zero_stress_position", "mean_flow_velocity", "wall_slip_velocity",
+                                  "wall_slip_velocity_right", "shear_band_thickness_right"):
+                            assert float(pt[k]) == pytest.approx(sol.scalars[k], rel=1e-9, abs=1e-12), k
+    import pandas as pd
+
+    df = pd.read_csv(tmp_path / "w.csv")  # every input recorded on every row
+    assert {"slip_length_right", "a_right", "t", "delta"} <= set(df.columns) and len(df) == 16
+
+
+def test_equal_walls_with_slip_take_the_batch_kernel(tmp_path):
+    spec = SweepSpec.from_inputs(gamma="0.01,0.1", delta="0.01", free_space="0.1", wall_restitution="0.5,0.9",
+                                 slip_length="0,2")
+    with open_sweep(run_sweep(spec, tmp_path / "s.nc", progress=False).path) as ds:
+        for g in (0.01, 0.1):
+            for e in (0.5, 0.9):
+                pt = ds.sel(gamma=g, wall_restitution=e, slip_length=2.0)
+                sol = grainflow.solve(gamma=g, delta=0.01, free_space=0.1, wall_restitution=e, slip_length=2.0)
+                for k in ("center_flow_velocity", "mean_flow_velocity", "max_flow_velocity", "wall_slip_velocity",
+                          "wall_slip_work", "pressure"):
+                    assert float(pt[k]) == pytest.approx(sol.scalars[k], rel=1e-9), k

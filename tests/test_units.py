@@ -105,3 +105,45 @@ def test_cli_si():
             bad += args
         p = run(*bad)
         assert p.returncode == 2 and flag in p.stderr and len(p.stderr.strip().splitlines()) == 1
+
+
+def test_si_takes_unequal_walls_and_slip():
+    # the wall at y = h and the slip go through to the dimensionless problem; the wall stresses carry the weight
+    kw = dict(GLASS, wall_restitution_right=0.9, a_right=0.8, slip_length=1.5, slip_length_right=0.5)
+    s = solve_si(**kw)
+    p = s.channel.problem
+    assert (p.restitution_right, p.a_right_wall, p.slip_length, p.slip_right) == (0.9, 0.8, 1.5, 0.5)
+    ref = grainflow.solve(gamma=0.19, delta=0.02, free_space=1 - 0.47 / (math.pi / 6), wall_restitution=0.7,
+                          wall_restitution_right=0.9, a_right=0.8, slip_length=1.5, slip_length_right=0.5)
+    g, h, rho = 9.81, 0.05, math.pi / 6 * 2500
+    tau0, tau1 = s.wall_shear_stress.to("Pa").magnitude, s.wall_shear_stress_right.to("Pa").magnitude
+    assert tau0 == pytest.approx(ref.zero_stress_position * rho * g * h, rel=1e-12)
+    assert tau0 + tau1 == pytest.approx(rho * g * h, rel=1e-12)  # both walls together hold the column up
+    assert s.wall_slip_velocity.to("m/s").magnitude == pytest.approx(ref.wall_slip_velocity * math.sqrt(g * h), rel=1e-12)
+    assert s.wall_thermal_velocity_right.to("m/s").magnitude == pytest.approx(
+        ref.wall_thermal_velocity_right * math.sqrt(g * h), rel=1e-12)
+    with pytest.raises(InputError, match="wall_restitution_right"):
+        PhysicalChannel(**dict(kw, wall_restitution_right=1.5))
+
+
+def test_si_errors_name_the_physical_input():
+    with pytest.raises(InputError, match="^channel_width must be between"):
+        PhysicalChannel(**dict(GLASS, channel_width="1e308 m"))
+    with pytest.raises(InputError, match="^restitution must be"):
+        PhysicalChannel(**dict(GLASS, restitution=True))
+    with pytest.raises(InputError, match="^grain_diameter must be"):
+        PhysicalChannel(**dict(GLASS, grain_diameter="\uff11 mm"))
+
+
+def test_cli_si_with_unequal_walls(tmp_path):
+    args = ["solve", "--si", "--grain-diameter", "1 mm", "--channel-width", "5 cm", "--grain-density",
+            "2500 kg/m^3", "--restitution", "0.9", "--wall-restitution", "0.7", "--solid-fraction", "0.47",
+            "--wall-restitution-right", "0.9", "--slip-length", "1", "--json"]
+    r = subprocess.run([sys.executable, "-m", "grainflow.cli", *args], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    import json
+
+    d = json.loads(r.stdout)
+    ref = solve_si(**GLASS, wall_restitution_right=0.9, slip_length=1.0)
+    assert d["wall_shear_stress_right"] == pytest.approx(ref.wall_shear_stress_right.magnitude, rel=1e-13)
+    assert d["dimensionless"]["wall_restitution_right"] == 0.9
