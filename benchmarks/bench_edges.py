@@ -4,7 +4,9 @@ Each reproducer must answer (a result, or one line naming the parameter) within 
 The second table sets the fast solver, which starts inside a deep plug, beside the numpy
 path, which integrates the whole plug from the centre (node counts grow as sqrt(beta)).
 
-Run: python benchmarks/bench_edges.py   (about a minute; compiled kernels cached beforehand)
+Run: python benchmarks/bench_edges.py   (about two minutes; compiled kernels cached beforehand)
+
+The third table: the unequal-wall solver over 1000 random problems in the whole parameter box.
 """
 
 from __future__ import annotations
@@ -100,6 +102,40 @@ def main_():
         tb = time.perf_counter() - t0
         print(f"beta = {p.beta:9.2e}       {a.mode.n_nodes:10d} {b.mode.n_nodes:12d} {ta * 1e3:9.2f} {tb * 1e3:9.1f} "
               f"{tb / ta:7.0f}")
+
+    # unequal walls over the whole box: how often the unequal-wall solver converges, and how fast
+    rng = np.random.default_rng(2)
+
+    def logu(lo, hi):
+        return float(10 ** rng.uniform(np.log10(lo), np.log10(hi)))
+
+    n = ok = 0
+    times = []
+    while n < 1000:
+        kw = dict(gamma=logu(1e-12, 1e3), delta=logu(1e-6, 0.999), free_space=logu(1e-12, 0.999),
+                  wall_restitution=float(rng.choice([0.0, 1.0, rng.random()])), t=logu(1e-4, 1e4), q=logu(1e-4, 1e4),
+                  r=logu(1e-4, 1e4), a=logu(1e-4, 1e4), wall_restitution_right=float(rng.choice([0.0, 1.0, rng.random()])))
+        if rng.random() < 0.5:
+            kw["a_right"] = logu(1e-4, 1e4)
+        if rng.random() < 0.3:
+            kw["slip_length"] = logu(1e-6, 1e6)
+        try:
+            p = ChannelProblem(**kw)
+        except grainflow.InputError:
+            continue
+        if p.symmetric:
+            continue
+        n += 1
+        t0 = time.perf_counter()
+        try:
+            solve_steady(p, n_points=3)
+            ok += 1
+        except grainflow.SolverError:
+            pass
+        times.append(time.perf_counter() - t0)
+    t = np.array(times)
+    print(f"\nunequal walls, {n} random problems over the box: {ok / n:.1%} solved; time median {np.median(t) * 1e3:.1f} ms, "
+          f"99th percentile {np.percentile(t, 99):.2f} s, max {t.max():.2f} s")
     return 0
 
 

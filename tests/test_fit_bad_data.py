@@ -105,8 +105,8 @@ def test_bad_recorded_parameter_names_the_file_and_line(tmp_path):
     (["--units", "speed=m/s"], "--units: units must be NAME=UNIT with NAME among y, flow_velocity"),
     (["--y-unit", "mm", "--units", "y=m"], "--y-unit: y_unit must be the unit of y given once"),
     (["--observables", "solid_fraction"], "--observables: observables must be columns of"),
-    (["--fit", "q,delta"], "--fit: fit must be names among t, q, r"),
-    (["--fit", "q,q"], "--fit: fit must be each constant once"),
+    (["--fit", "q,delta"], "--fit must be names among t, q, r"),
+    (["--fit", "q,q"], "--fit must be each constant once"),
 ])
 def test_bad_options_are_refused_before_any_work(tmp_path, args, expected):
     path = tmp_path / "d.csv"

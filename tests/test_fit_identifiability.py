@@ -96,7 +96,7 @@ def test_no_more_data_than_constants_is_refused(tmp_path):
     rc, out, err = run("fit", path, "--fit", "q,r", "--gamma", "0.1", "--delta", "0.02", "--free-space", "0.1",
                        "--wall-restitution", "0.7")
     assert rc == 2 and out == "" and err.count("\n") == 1
-    assert err.startswith("grainflow fit: error: --fit: fit must be fewer constants than data (2: 1 points x 2 "
+    assert err.startswith("grainflow fit: error: --fit must be fewer constants than data (2: 1 points x 2 "
                           "observables)")
     with pytest.raises(InputError, match="fewer constants than data"):
         fit_constants(PERTURBED, data_of(TRUE, ("flow_velocity",), n=2), ["q", "r"])
@@ -110,7 +110,7 @@ def test_cli_refuses_t_in_one_line(tmp_path):
     grainflow.solve_steady(TRUE).to_csv(path)
     rc, out, err = run("fit", path, "--fit", "t,q")
     assert rc == 2 and out == "" and err.count("\n") == 1
-    assert err.startswith("grainflow fit: error: --fit: fit must be constants that the fitted observables depend on")
+    assert err.startswith("grainflow fit: error: --fit must be constants that the fitted observables depend on")
     assert "only the wall pressure measures it" in err
 
 

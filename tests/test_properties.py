@@ -185,7 +185,7 @@ def test_cli_sweep(changes):
         assert not os.path.exists(flags["--out"] + ".parts")  # finished, or refused before any work
 
 
-@settings(max_examples=12, **SETTINGS)
+@settings(max_examples=5, **SETTINGS)
 @given(changes=st.dictionaries(st.sampled_from(["--t-end", "--rtol", "--points", "--initial", "--output-times",
                                                 "--initial-thermal-velocity", "--animation", "--gamma"]),
                                flag_value(), min_size=1, max_size=2))

@@ -2,7 +2,8 @@
 says so (the line's comment then says WARNING).
 
 Sizes are cut where a line would take minutes: the startup study runs a smaller study, and the DEM
-lines run the small case of the tests under each case's name. Everything runs in a scratch folder.
+lines run the small case of the tests under each case's name (cut at 60 √(d/g) but for ci.toml
+itself). Everything runs in a scratch folder.
 """
 
 import contextlib
@@ -52,8 +53,9 @@ def scratch(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("readme")
     shutil.copytree(ROOT / "examples", tmp / "examples")
     ci = (ROOT / "examples/dem/ci.toml").read_text()
-    for name in ("hot", "plug"):
-        (tmp / "examples/dem" / f"{name}.toml").write_text(ci.replace('out = "dem-ci"', f'out = "dem-{name}"'))
+    for name in ("hot", "plug"):  # the small case, cut short (the run ends at t_max: the command path is the same)
+        text = ci.replace('out = "dem-ci"', f'out = "dem-{name}"').replace("t_max = 300.0", "t_max = 60.0")
+        (tmp / "examples/dem" / f"{name}.toml").write_text(text)
     return tmp
 
 
