@@ -1,4 +1,4 @@
-r"""Transient channel flow: the one-dimensional equations of DESIGN.md §3.
+r"""Transient channel flow: the one-dimensional equations of docs/model.md (Transient flow).
 
 Across the channel (Y = y/h in [0, 1], time τ in units of √(h/g)), to leading order
 in s/d the density is uniform and the pressure P(τ) is uniform, fixed at each
@@ -15,7 +15,7 @@ instant by the grain content ΔH (paper [15]–[16] with the corrected 3/δ):
 with the wall condition [14] for V at each wall and no slip (or the slip of Hui et
 al. 1984) for U. The term in :math:`\dot P` is the compression work of the small
 transverse drift that mass conservation requires when the gap s ∝ V²/P changes
-(docs/model.md derives it). Its steady state is exactly the eigenproblem of §2.
+(docs/model.md derives it). Its steady state is exactly the steady eigenproblem.
 
 Numerics (choices and why)
 --------------------------
@@ -498,7 +498,7 @@ class TransientSolution:
                       for k, v in self.numerics.items()})
         attrs.update(outcome=self.outcome, outcome_description=OUTCOMES[self.outcome],
                      outcome_time=self.outcome_time, development_time=self.development_time,
-                     title="grainflow transient channel flow (DESIGN.md §3)")
+                     title="grainflow transient channel flow (Haff's kinetic model, docs/model.md: Transient flow)")
         attrs.update({f"relative_difference_{k}": v for k, v in self.comparison.items()})
         # not "resumed": a resumed run writes the same file as an uninterrupted one
         attrs.update({f"stats_{k}": v for k, v in self.stats.items() if k != "resumed"})
@@ -601,7 +601,7 @@ def solve_transient(problem: ChannelProblem, t_end: float = 1e3, *, initial="res
                     steady_tol: float = 1e-10, collapse_fraction: float = 1e-6, runaway_factor: float = 1e6,
                     source=None, steady=True, newton_tol: float = 1e-10, max_newton: int = 25,
                     checkpoint=None, checkpoint_every: float = 30.0, progress: bool = False) -> TransientSolution:
-    r"""Integrate the transient channel equations (module docstring, DESIGN.md §3) in time.
+    r"""Integrate the transient channel equations (module docstring; derived in docs/model.md, Transient flow) in time.
 
     Parameters
     ----------
@@ -778,8 +778,9 @@ def solve_transient(problem: ChannelProblem, t_end: float = 1e3, *, initial="res
     if progress:
         from tqdm import tqdm
 
+        # tqdm puts its own ", " before a postfix: the format must not add another
         bar = tqdm(total=float(t_end), initial=tau, unit="τ", desc="transient",
-                   bar_format="{l_bar}{bar}| τ = {n:.4g}/{total:.4g} [{elapsed}<{remaining}, {postfix}]")
+                   bar_format="{l_bar}{bar}| τ = {n:.4g}/{total:.4g} [{elapsed}<{remaining}{postfix}]")
     last_save = _time.monotonic()
     g = SDIRK_GAMMA
     from threadpoolctl import threadpool_limits
@@ -872,6 +873,15 @@ def solve_transient(problem: ChannelProblem, t_end: float = 1e3, *, initial="res
             if bar is not None:  # tqdm redraws at most every mininterval
                 bar.set_postfix_str(f"Δτ={step:.2g}, Q={series['mean_flow_velocity'][-1]:.5g}", refresh=False)
                 bar.update(min(tau, float(t_end)) - bar.n)
+        if bar is not None:
+            # the run may stop before t_end (steady state, collapse, runaway): the bar then ends at 100 %
+            # of the time actually run, with the outcome in place of the step size
+            bar.total = max(min(tau, float(t_end)), bar.n)
+            bar.set_postfix_str(f"{outcome.replace('_', ' ')}" + (f" before t_end = {float(t_end):.4g}"
+                                                                 if tau < float(t_end) * (1 - 1e-14) else ""),
+                                refresh=False)
+            bar.update(bar.total - bar.n)
+            bar.refresh()
     except KeyboardInterrupt:
         save()
         raise

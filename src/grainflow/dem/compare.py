@@ -213,87 +213,127 @@ def compare(result: DemResult, problem: ChannelProblem, fit_names=DEFAULT_FIT) -
 
 
 def plot_comparison(cmp: Comparison, path) -> Path:
-    """Four panels — U, V, ν, T_xx/T_yy against Y — DEM with error bars, model with case and fitted constants."""
-    import matplotlib
+    """Four panels — U, V, ν, T_xx/T_yy against Y — DEM with error bars, model with case and fitted constants.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    One legend for all panels, under them (the curves fill the panels from wall to wall).
+
+    Parameters
+    ----------
+    cmp : Comparison
+    path : path
+        The PNG file (written under a temporary name and renamed).
+
+    Returns
+    -------
+    Path
+    """
+    from ..style import LABELS, PAGE, figure_style, new_figure, save_figure
 
     res, p = cmp.result, cmp.result.profiles
     dim = res.channel.dimension
     yy = np.linspace(0, 1, 401)
     curves = [("model, case constants", cmp.problem, "C1", "--")]
     if cmp.fit is not None:
-        curves.append(("model, fitted", cmp.fit.problem, "k", "-"))
+        curves.append(("model, fitted constants", cmp.fit.problem, "k", "-"))
     models = [(lbl, _model_profiles(pr, yy, dim), c, ls) for lbl, pr, c, ls in curves]
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7.4), constrained_layout=True)
-    panels = [("flow_velocity", "U = u / sqrt(gh)"), ("thermal_velocity", "V = v / sqrt(gh),  v² = Σ T_ii"),
-              ("solid_fraction", "solid fraction ν"), ("anisotropy", "T_xx / T_yy (flow / across)")]
-    for ax, (key, label) in zip(axes.ravel(), panels):
-        ax.errorbar(p["Y"], p[key], yerr=p[key + "_err"], fmt="o", ms=3.5, color="C0", ecolor="C0", capsize=2,
-                    label="DEM (block means ± s.e.)")
-        if key == "anisotropy":
-            ax.axhline(1.0, color="k", lw=1, ls=":", label="model: isotropic")
-        else:
-            for lbl, m, c, ls in models:
-                ax.plot(yy, m[key], color=c, ls=ls, lw=1.6, label=lbl)
-        ax.set_xlabel("Y = (y − d/2) / h")
-        ax.set_ylabel(label)
-        ax.set_xlim(-0.03, 1.03)
-        ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=8, loc="lower center")
-    ch = res.channel
-    ew = f"{ch.wall_restitution:g}" + (f" (Y = 0) / {ch.restitution_right:g} (Y = 1)"
-                                        if ch.restitution_right != ch.wall_restitution else "")
-    title = (f"{'disks' if dim == 2 else 'spheres'}: h = {ch.width:g} d, e = {ch.restitution:g}, e_w = "
-             f"{ew}, wall gap {ch.wall_gap:g} d, μ = {ch.friction:g}, ν̄ = {ch.solid_fraction:g}, "
-             f"N = {ch.n_grains}")
-    if cmp.fit is not None:
-        title += "\nfitted: " + ", ".join(f"{n} = {cmp.fit.values[n]:.3g}" for n in cmp.fit.names)
-    fig.suptitle(title, fontsize=9.5)
-    path = Path(path)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    panels = [("flow_velocity", LABELS["U"], "(a) flow velocity"), ("thermal_velocity", LABELS["V_dem"],
+                                                                     "(b) thermal velocity"),
+              ("solid_fraction", LABELS["nu"], "(c) solid fraction"),
+              ("anisotropy", LABELS["anisotropy"] + " (along / across the flow)", "(d) anisotropy")]
+    with figure_style():
+        fig, axes = new_figure(2, 2, width=PAGE, height=5.4, sharex=True)
+        for ax, (key, label, title) in zip(axes.ravel(), panels):
+            ax.errorbar(p["Y"], p[key], yerr=p[key + "_err"], fmt="o", ms=3, color="C0", ecolor="C0", elinewidth=0.8,
+                        label="DEM (block means ± standard error)", zorder=3)
+            if key == "anisotropy":
+                ax.axhline(1.0, color="k", lw=0.9, ls=":", label="model: isotropic")
+            else:
+                for lbl, m, c, ls in models:
+                    ax.plot(yy, m[key], color=c, ls=ls, lw=1.3, label=lbl)
+            ax.set_ylabel(label)
+            ax.set_title(title)
+            ax.set_xlim(-0.03, 1.03)
+            ax.grid(alpha=0.25, lw=0.5)
+        for ax in axes[1]:
+            ax.set_xlabel(LABELS["Y_dem"])
+        # every entry once, the DEM first: the solid-fraction panel has them all but the isotropic line
+        entries = dict(zip(*reversed(axes[1, 0].get_legend_handles_labels())))
+        entries.update(zip(*reversed(axes[1, 1].get_legend_handles_labels())))
+        labels = sorted(entries, key=lambda k: not k.startswith("DEM"))
+        handles = [entries[k] for k in labels]
+        fig.legend(handles, labels, loc="outside lower center", ncols=2)
+        ch = res.channel
+        ew = f"$e_w = {ch.wall_restitution:g}$"
+        if ch.restitution_right != ch.wall_restitution:
+            ew += f" at $Y = 0$ and ${ch.restitution_right:g}$ at $Y = 1$"
+        title = (f"DEM, {'disks' if dim == 2 else 'spheres'}: $h = {ch.width:g}\\,d$, $e = {ch.restitution:g}$, "
+                 f"{ew}, wall gap ${ch.wall_gap:g}\\,d$, $\\mu = {ch.friction:g}$, "
+                 f"$\\bar\\nu = {ch.solid_fraction:.3g}$, $N = {ch.n_grains}$")
+        if cmp.fit is not None:
+            bound = set(cmp.fit_at_bounds)
+            title += "\nfitted: " + ", ".join(f"{_FIT_SYMBOLS.get(n, n)} = {cmp.fit.values[n]:.3g}"
+                                              + (" (at a bound)" if n in bound else "") for n in cmp.fit.names)
+        fig.suptitle(title)
+        return save_figure(fig, path)
+
+
+#: the fitted constants as they are written in a title
+_FIT_SYMBOLS = {"wall_restitution": "$e_w$", "slip_length": "slip length $c/d$", "t": "$t$", "q": "$q$", "r": "$r$",
+                "a": "$a$", "b": "$b$"}
 
 
 def plot_series(result: DemResult, path, startup: dict | None = None) -> Path:
     """Mean velocity and wall load (shear force / weight) against time, the steady time marked;
-    with ``startup`` (:func:`startup`) also the fitted model's start-up from the same start."""
-    import matplotlib
+    with ``startup`` (:func:`startup`) also the fitted model's start-up from the same start.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    Parameters
+    ----------
+    result : DemResult
+    path : path
+        The PNG file (written under a temporary name and renamed).
+    startup : dict, optional
+        ``time`` and ``mean_velocity`` of the model's start-up, in the DEM's units.
+
+    Returns
+    -------
+    Path
+    """
+    from ..style import LABELS, PAGE, figure_style, new_figure, save_figure
 
     s = result.series
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 5.6), sharex=True, constrained_layout=True)
-    a1.plot(s["time"], s["mean_velocity"], lw=1, label="DEM")
-    if startup is not None:
-        a1.plot(startup["time"], startup["mean_velocity"], "k--", lw=1.3,
-                label="model with the fitted constants, from the same start")
-        a1.legend(fontsize=8, loc="lower right")
-    a1.set_ylabel("mean velocity ū / sqrt(gd)")
-    a2.plot(s["time"], s["load"], lw=0.6, color="C2", alpha=0.6, label="per interval")
-    w = max(1, int(len(s["load"]) / 60))
-    if len(s["load"]) > w:
-        kern = np.ones(w) / w
-        a2.plot(s["time"][w - 1:], np.convolve(s["load"], kern, mode="valid"), color="k", lw=1.4,
-                label=f"running mean ({w} intervals)")
-    a2.axhline(1.0, color="C3", ls=":", lw=1)
-    a2.set_ylabel("wall shear force / weight")
-    a2.set_xlabel("t / sqrt(d/g)")
-    a2.legend(fontsize=8)
-    for ax in (a1, a2):
-        ax.grid(alpha=0.3)
-        if result.steady_time is not None:
-            ax.axvline(result.steady_time, color="C3", lw=1, ls="--")
-    fig.suptitle(f"DEM run: {result.outcome.replace('_', ' ')}"
-                 + (f", steady from t = {result.steady_time:.4g} (dashed); averaged after it"
-                    if result.steady_time is not None else ""), fontsize=10)
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    steady = result.steady_time
+    with figure_style():
+        fig, (a1, a2) = new_figure(2, 1, width=0.75 * PAGE, height=4.2, sharex=True)
+        a1.plot(s["time"], s["mean_velocity"], lw=0.9, color="C0", label="DEM")
+        if startup is not None:
+            a1.plot(startup["time"], startup["mean_velocity"], "k--", lw=1.2,
+                    label="model with the fitted constants, from the DEM's start")
+        a1.set_ylabel(LABELS["U_dem"])
+        a2.plot(s["time"], s["load"], lw=0.5, color="C2", alpha=0.6, label="per output interval")
+        w = max(1, int(len(s["load"]) / 60))
+        if len(s["load"]) > w:
+            kern = np.ones(w) / w
+            a2.plot(s["time"][w - 1:], np.convolve(s["load"], kern, mode="valid"), color="k", lw=1.2,
+                    label=f"running mean over {w} intervals")
+        a2.axhline(1.0, color="C3", ls=":", lw=0.9, label="walls carry the weight")
+        a2.set_ylabel(LABELS["load"])
+        a2.set_xlabel(LABELS["t_dem"])
+        for ax in (a1, a2):
+            ax.grid(alpha=0.25, lw=0.5)
+            if steady is not None:  # named in the title
+                ax.axvline(steady, color="C3", lw=0.9, ls="--")
+        # legends above their panels: the series run across the whole time axis
+        for ax in (a1, a2):
+            ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.01), ncols=2, borderaxespad=0.0, frameon=False)
+        outcome = {"steady": "steady state", "free_fall": "free fall (no steady state)",
+                   "jammed": "jammed", "unsteady": "no steady state within the run"}.get(result.outcome,
+                                                                                     result.outcome)
+        if steady is not None:
+            outcome += f" from $t = {steady:.4g}$ (dashed), averaged after it"
+        ch = result.channel
+        fig.suptitle(f"DEM run: {'disks' if ch.dimension == 2 else 'spheres'}, $h = {ch.width:g}\\,d$, "
+                     f"$N = {ch.n_grains}$\n{outcome}")
+        return save_figure(fig, path)
 
 
 def pick_fit_names(text) -> tuple:
