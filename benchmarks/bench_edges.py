@@ -110,7 +110,7 @@ def main_():
         return float(10 ** rng.uniform(np.log10(lo), np.log10(hi)))
 
     n = ok = 0
-    times = []
+    times, failed = [], []
     while n < 1000:
         kw = dict(gamma=logu(1e-12, 1e3), delta=logu(1e-6, 0.999), free_space=logu(1e-12, 0.999),
                   wall_restitution=float(rng.choice([0.0, 1.0, rng.random()])), t=logu(1e-4, 1e4), q=logu(1e-4, 1e4),
@@ -130,12 +130,16 @@ def main_():
         try:
             solve_steady(p, n_points=3)
             ok += 1
-        except grainflow.SolverError:
-            pass
+        except grainflow.SolverError as exc:
+            failed.append((p, str(exc)))
         times.append(time.perf_counter() - t0)
     t = np.array(times)
     print(f"\nunequal walls, {n} random problems over the box: {ok / n:.1%} solved; time median {np.median(t) * 1e3:.1f} ms, "
           f"99th percentile {np.percentile(t, 99):.2f} s, max {t.max():.2f} s")
+    for p, why in failed:
+        print(f"  not solved: delta = {p.delta:.3g}, slip lengths {p.slip_length:.3g} / {p.slip_right:.3g} d "
+              f"({p.slip_length * p.delta:.3g} / {p.slip_right * p.delta:.3g} h), e_w = {p.wall_restitution:.3g} / "
+              f"{p.restitution_right:.3g}: {why}")
     return 0
 
 

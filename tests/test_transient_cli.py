@@ -91,6 +91,33 @@ def test_a_case_file_runs_the_transient(tmp_path):
     assert xr.open_dataset(tmp_path / "d" / "transient.nc", engine="scipy").time.values[-1] == 1.0
 
 
+def test_an_si_case_runs_the_transient_with_its_scales(tmp_path):
+    """A channel in SI units: the dimensionless run, with the scales √(h/g) and √(gh) in the file and summary."""
+    from grainflow.case import Case
+    from grainflow.transient_output import run_transient_case
+    from grainflow.units import PhysicalChannel, solve_si
+
+    case = Case.from_mapping({"si": {"enabled": True, "grain_diameter": "2 mm", "channel_width": "8 cm",
+                                     "grain_density": "2500 kg/m^3", "restitution": 0.9, "solid_fraction": 0.45,
+                                     "gravity": "9.81 m/s^2"},
+                              "wall": {"restitution": 0.7},
+                              "transient": {"enabled": True, "t_end": 0.5, "initial": "steady", "animation": "none",
+                                            "out": str(tmp_path / "si")}})
+    channel = case.problem()
+    assert isinstance(channel, PhysicalChannel)
+    done = run_transient_case(case, progress=False)
+    ds = xr.open_dataset(tmp_path / "si" / "transient.nc", engine="scipy")
+    h, g = 0.08, 9.81
+    assert ds.attrs["si_time_scale_s"] == pytest.approx(np.sqrt(h / g), rel=1e-14)
+    assert ds.attrs["si_velocity_scale_m_per_s"] == pytest.approx(np.sqrt(g * h), rel=1e-14)
+    # started from the steady state, the run stays on it: in SI it is the steady solver's answer in m/s
+    steady = solve_si(channel)
+    u_si = float(ds["series_mean_flow_velocity"].values[-1]) * np.sqrt(g * h)
+    assert u_si == pytest.approx(steady.mean_flow_velocity.to("m/s").magnitude, rel=1e-5)
+    summary = done.summary()
+    assert "in SI units" in summary and f"{u_si:.6g} m/s" in summary
+
+
 @pytest.mark.parametrize("extra,flag", [
     (["--t-end", "-1"], "--t-end"), (["--t-end", "nan"], "--t-end"), (["--points", "7"], "--points"),
     (["--initial", "hot"], "--initial"), (["--animation", "avi"], "--animation"),

@@ -101,11 +101,14 @@ class TransientRun:
         Every output of the run (written now or kept).
     kept : tuple of Path
         Outputs that were already up to date (a finished run run again) and were not rewritten.
+    si_scales : dict or None
+        For a case in SI units, the scales of the dimensionless results (:func:`si_scales`).
     """
 
     solution: object
     paths: list
     kept: tuple = ()
+    si_scales: dict | None = None
 
     def summary(self) -> str:
         s = self.solution
@@ -121,12 +124,43 @@ class TransientRun:
             lines.append("relative difference from the steady solver: "
                          + ", ".join(f"{k} {v:.2e}" for k, v in s.comparison.items()))
         lines.append(f"energy budget residual (max over the run): {np.max(np.abs(ser['budget_residual'])):.2e}")
+        if self.si_scales is not None:
+            ts, us = self.si_scales["time_scale_s"], self.si_scales["velocity_scale_m_per_s"]
+            dev = (f"{s.development_time * ts:.6g} s" if math.isfinite(s.development_time) else "-")
+            lines.append(f"in SI units (time scale √(h/g) = {ts:.6g} s, velocity scale √(gh) = {us:.6g} m/s): "
+                         f"outcome at {s.outcome_time * ts:.6g} s, development time {dev}, "
+                         f"final mean velocity {ser['mean_flow_velocity'][-1] * us:.6g} m/s, "
+                         f"centre velocity {ser['center_flow_velocity'][-1] * us:.6g} m/s")
         lines += [f"up to date, kept {p}" if p in self.kept else f"wrote {p}" for p in self.paths]
         return "\n".join(lines)
 
 
-def _write_netcdf(sol, path: Path):
+def si_scales(channel) -> dict:
+    """The SI scales of a transient run of a :class:`~grainflow.units.PhysicalChannel`.
+
+    Times are in units of √(h/g) and velocities in units of √(gh) (h the channel width,
+    g gravity), so a result in SI is the dimensionless value times its scale.
+
+    Returns
+    -------
+    dict
+        ``time_scale_s`` (√(h/g), s), ``velocity_scale_m_per_s`` (√(gh), m/s),
+        ``channel_width_m``, ``grain_diameter_m``, ``gravity_m_per_s2``,
+        ``grain_density_kg_per_m3`` and ``max_packing``.
+    """
+    h = float(channel.channel_width.to("m").magnitude)
+    g = float(channel.gravity.to("m/s^2").magnitude)
+    return {"time_scale_s": math.sqrt(h / g), "velocity_scale_m_per_s": math.sqrt(g * h), "channel_width_m": h,
+            "grain_diameter_m": float(channel.grain_diameter.to("m").magnitude), "gravity_m_per_s2": g,
+            "grain_density_kg_per_m3": float(channel.grain_density.to("kg/m^3").magnitude),
+            "max_packing": float(channel.max_packing)}
+
+
+def _write_netcdf(sol, path: Path, scales: dict | None = None):
     ds = sol.to_dataset()
+    if scales is not None:
+        # a case in SI: the data stay dimensionless (one file format for every run); the scales convert them
+        ds.attrs.update({f"si_{k}": v for k, v in scales.items()})
     ds.attrs = {k: (int(v) if isinstance(v, bool) else v) for k, v in ds.attrs.items()}
     tmp = path.with_name(path.name + ".tmp")
     try:
@@ -403,10 +437,15 @@ def run_transient_case(case, progress: bool = True, overwrite: bool = False) -> 
     """
     from .transient import solve_transient
 
+    from .units import PhysicalChannel
+
     opts = transient_options(case)
     problem = case.problem()
-    if not hasattr(problem, "delta"):
-        raise InputError("si.enabled", "false for a transient run (dimensionless only)", True)
+    scales = None
+    if isinstance(problem, PhysicalChannel):
+        # the transient equations are solved in their dimensionless form; the SI scales go with the results
+        scales = si_scales(problem)
+        problem = problem.problem
     tr = case.values["transient"]
     out = Path(tr["out"])
     out.mkdir(parents=True, exist_ok=True)
@@ -431,7 +470,7 @@ def run_transient_case(case, progress: bool = True, overwrite: bool = False) -> 
     def up_to_date(p: Path) -> bool:
         return finished_before and p.exists() and p.stat().st_mtime_ns > before[0]
 
-    writers = [(out / "transient.nc", lambda p: _write_netcdf(sol, p)),
+    writers = [(out / "transient.nc", lambda p: _write_netcdf(sol, p, scales)),
                (out / "transient.png", lambda p: plot_transient(sol, p))]
     if tr["animation"] != "none":
         writers.append((out / f"transient.{tr['animation']}",
@@ -444,7 +483,7 @@ def run_transient_case(case, progress: bool = True, overwrite: bool = False) -> 
             write(p)
         paths.append(p)
     paths.append(ck)
-    return TransientRun(sol, paths, tuple(kept))
+    return TransientRun(sol, paths, tuple(kept), scales)
 
 
 # ---------------------------------------------------------------------------------------------
