@@ -41,7 +41,8 @@ from numba import njit
 
 from ..errors import SolverError
 from . import fast
-from .fast import PLUG_KEEP, PLUG_MARGIN, _density, _magnus, _plug_phase_left, _plug_start, _start_slope, prufer_scale
+from .fast import (PLUG_KEEP, PLUG_MARGIN, _density, _magnus, _plug_keep_point, _plug_phase_left, _plug_start,
+                   _start_slope, prufer_scale)
 
 _BIG = 1e120
 
@@ -134,15 +135,7 @@ def _trunc_start(mu, beta):
     point (see :func:`grainflow.steady.fast._plug_start`); -1 if the plug is not deep at this mu."""
     if _plug_phase_left(0.0, mu, beta) < PLUG_KEEP + 20.0:
         return -1.0
-    xt = math.sqrt(beta / mu)
-    lo, hi = 0.0, xt
-    for _ in range(80):
-        m = 0.5 * (lo + hi)
-        if _plug_phase_left(m, mu, beta) > PLUG_KEEP:
-            lo = m
-        else:
-            hi = m
-    return lo
+    return _plug_keep_point(mu, beta)
 
 
 def _residual(mu, sigma0, s, beta, k0, k1, spp, mesh_mu, jac=True, c0=0.0, c1=0.0, kp=1.0, trunc=False):

@@ -215,8 +215,14 @@ def _plug_start(mu, beta):
     total = _plug_phase_left(0.0, mu, beta)
     if total <= PLUG_KEEP + PLUG_MARGIN:
         return 0.0
-    xt = math.sqrt(beta / mu)
-    lo, hi = 0.0, xt  # the phase left falls from `total` at 0 to 0 at xt
+    return _plug_keep_point(mu, beta)
+
+
+@njit(cache=True)
+def _plug_keep_point(mu, beta):
+    """The point of a plug with PLUG_KEEP of WKB phase left to the turning point (by bisection:
+    the phase left falls from its centre value at 0 to 0 at the turning point sqrt(beta/mu))."""
+    lo, hi = 0.0, math.sqrt(beta / mu)
     for _ in range(80):
         m = 0.5 * (lo + hi)
         if _plug_phase_left(m, mu, beta) > PLUG_KEEP:
