@@ -233,3 +233,36 @@ def test_startup_study_writes_the_figure_and_the_sqrt_free_space_law(tmp_path):
     t = ds.development_time_vs_free_space.values
     assert abs(np.log(t[1] / t[0]) / np.log(4.0) - 0.5) < 0.01
     assert np.all(ds.max_relative_difference_vs_delta.values < 1e-6)
+
+
+@pytest.mark.parametrize("wall_restitution", [0.25, 0.84, 0.95])
+def test_every_mode_of_equal_walls_gets_a_parity_with_one_blas_thread(wall_restitution):
+    """With equal walls every mode is symmetric or antisymmetric; one BLAS thread changes only the round-off.
+
+    Fig. 3's channel at e_w = 0.84: the slowest symmetric mode decays at 0.98545 (an independent
+    finite-volume solver of the transient equations and the late decay from rest agree), which a
+    parity threshold of 1e-6 missed with one thread (its antisymmetric round-off is 1.2e-6).
+    """
+    from threadpoolctl import threadpool_limits
+
+    p = ChannelProblem(gamma=0.1, delta=0.01, free_space=0.1, wall_restitution=wall_restitution)
+    with threadpool_limits(limits=1):
+        one = linear_stability(p)
+    many = linear_stability(p)
+    assert set(np.unique(one.parity)) <= {-1, 1}
+    # the labels do not depend on the summation order; the eigenvalues agree to its round-off, which
+    # the non-normal operator amplifies to about 1e-6 near adiabatic walls
+    assert np.allclose(one.eigenvalues[:20], many.eigenvalues[:20], rtol=1e-5)
+    assert np.array_equal(one.parity[:20], many.parity[:20])
+    # the slowest mode is symmetric where it is the slowest symmetric one, and its U part is symmetric
+    du = one.mode_flow_velocity
+    sym_part = np.linalg.norm(du + du[::-1]) / np.linalg.norm(du)
+    assert (one.parity[0] == 1) == (sym_part > 1.0)
+    if wall_restitution == 0.84:
+        assert one.slowest_symmetric_decay_rate == pytest.approx(0.98545, abs=2e-5)
+
+
+def test_unequal_walls_have_no_parity():
+    p = ChannelProblem(gamma=0.1, delta=0.01, free_space=0.1, wall_restitution=0.84, wall_restitution_right=0.5)
+    st = linear_stability(p)
+    assert np.all(st.parity == 0) and math.isnan(st.slowest_symmetric_decay_rate)

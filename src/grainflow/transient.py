@@ -977,8 +977,10 @@ class StabilityResult:
     mode_flow_velocity, mode_thermal_velocity : ndarray (complex)
         The least stable mode: δU and δV = V·δ(ln V), scaled to max |δU| + max |δV| = 1.
     parity : ndarray of int
-        Per eigenvalue: +1 for a mode symmetric about Y = 1/2, −1 antisymmetric, 0
-        neither (unequal walls). A symmetric start (such as rest) excites only +1 modes.
+        Per eigenvalue: +1 for a mode symmetric about Y = 1/2, −1 antisymmetric (with
+        equal walls every mode is one or the other: each gets the parity of its larger
+        part), 0 for every mode with unequal walls. A symmetric start (such as rest)
+        excites only +1 modes.
     points : int
     """
 
@@ -1025,10 +1027,17 @@ def linear_stability(problem: ChannelProblem, points: int | None = None) -> Stab
     lam, vec = lam[finite], vec[:, finite]
     order = np.argsort(-lam.real)
     lam, vec = lam[order], vec[:, order]
-    flip = np.r_[np.arange(m)[::-1], m + np.arange(m)[::-1]]
-    norm = np.linalg.norm(vec, axis=0)
-    parity = np.where(np.linalg.norm(vec - vec[flip], axis=0) < 1e-6 * norm, 1,
-                      np.where(np.linalg.norm(vec + vec[flip], axis=0) < 1e-6 * norm, -1, 0))
+    if problem.symmetric:
+        # equal walls: the operator commutes with the reflection Y -> 1 - Y, so every mode is symmetric
+        # or antisymmetric, and each is labelled by whichever part of it is larger. A threshold on the
+        # other part would mislabel modes whose round-off (in a cold plug, 1e-6 of the mode) depends on
+        # the BLAS's summation order.
+        flip = np.r_[np.arange(m)[::-1], m + np.arange(m)[::-1]]
+        odd = np.linalg.norm(vec - vec[flip], axis=0)
+        even = np.linalg.norm(vec + vec[flip], axis=0)
+        parity = np.where(odd <= even, 1, -1)
+    else:
+        parity = np.zeros(len(lam), dtype=int)  # unequal walls: no reflection symmetry
     v0 = np.exp(y[m:])
     du, dv = vec[:m, 0], v0 * vec[m:, 0]
     scale = np.max(np.abs(du)) + np.max(np.abs(dv))
