@@ -243,7 +243,7 @@ def test_case_maps_to_the_dem_channel():
     ch, num, prob = dem_setup(case)
     assert ch.width == pytest.approx(20) and ch.restitution == pytest.approx(0.9)
     assert ch.wall_restitution == 0.8 and ch.restitution_right == 0.6
-    assert ch.solid_fraction == pytest.approx(CELL_PACKING[2] * 0.8)
+    assert ch.solid_fraction == pytest.approx(CELL_PACKING[2] * (1 - 2 * 0.2 / 3))  # disks: nu_cell (1 - 2 Delta H/3)
     assert num.mpi_ranks == 2 and prob.delta == 0.05
     si = Case.from_mapping({"si": {"enabled": True, "grain_diameter": "2 mm", "channel_width": "6 cm",
                                    "restitution": 0.8, "solid_fraction": 0.45}, "dem": {"dimension": 3}})

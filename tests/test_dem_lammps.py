@@ -137,6 +137,7 @@ def test_profiles_add_up_to_the_global_means(ci_run):
 def test_fit_improves_on_the_case_constants(ci_run):
     """chi2 of the fitted constants, recomputed here from profiles.csv, is far below the case constants' chi2."""
     from grainflow.case import Case
+    from grainflow.density import DensityLaw
     from grainflow.fitting import _observables
 
     _, out = ci_run
@@ -148,7 +149,7 @@ def test_fit_improves_on_the_case_constants(ci_run):
                                  gamma=case_problem.gamma * fit["values"]["b"])
 
     def chi2(problem):
-        m = _observables(problem, prof["y"].to_numpy(), math.pi / 6)
+        m = _observables(problem, prof["y"].to_numpy(), DensityLaw(2))
         total = 0.0
         for k in ("flow_velocity", "granular_temperature"):
             err = np.maximum(prof[k + "_err"].to_numpy(), 0.01 * np.abs(prof[k]).max())

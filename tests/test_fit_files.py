@@ -176,7 +176,7 @@ def _fake_dem_result(problem, h=40, noise=0.0, seed=0):
 def test_dem_profiles_csv_round_trip(tmp_path, capsys):
     from grainflow.dem.cases import _write_profiles_csv
 
-    true = ChannelProblem(gamma=0.19, delta=1 / 40, free_space=1 - 0.6 / (math.pi / 4), wall_restitution=0.7, q=0.8,
+    true = ChannelProblem(gamma=0.19, delta=1 / 40, free_space=1.5 * (1 - 0.6 / (math.pi / 4)), wall_restitution=0.7, q=0.8,
                           r=1.1)
     path = tmp_path / "profiles.csv"
     _write_profiles_csv(_fake_dem_result(true), path)
@@ -186,7 +186,7 @@ def test_dem_profiles_csv_round_trip(tmp_path, capsys):
     assert len(df) == 40 and df["y"].between(0, 1).all()  # the empty bin is left out
     text = path.read_text()
     assert "# parameter dem_width = 40.0" in text and "# parameter method = dem" in text
-    # the recorded model equivalents (gamma = 1 - eps^2, delta = d/h, Delta H = 1 - nu/nu_cell) are the start
+    # the recorded model equivalents (gamma = 1 - eps^2, delta = d/h, disks: Delta H = (3/2)(1 - nu/nu_cell)) are the start
     rc, out, err = cli(capsys, "fit", path, "--fit", "q,r,wall_restitution", *PERTURBED)
     assert rc == 0, err
     vals = fitted(out)

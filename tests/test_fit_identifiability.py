@@ -24,11 +24,12 @@ PERTURBED = ChannelProblem(gamma=0.1, delta=0.02, free_space=0.1, wall_restituti
 
 def data_of(problem, observables, n=30, noise=0.0, seed=0):
     """The model's profiles at n points, with error bars of 1 % of each profile's largest value."""
+    from grainflow.density import DensityLaw
     from grainflow.fitting import _observables
 
     rng = np.random.default_rng(seed)
     y = np.linspace(0.01, 0.99, n)
-    m = _observables(problem, y, np.pi / 6)
+    m = _observables(problem, y, DensityLaw())
     vals, errs = {}, {}
     for k in observables:
         err = 0.01 * np.abs(m[k]).max() * np.ones(n)
@@ -174,3 +175,57 @@ def test_every_kind_of_channel_is_fitted(label, true, names):
              "slip_length_right": true.slip_right}.get(n, getattr(true, n))
         assert fit.values[n] == pytest.approx(v, rel=1e-6), (label, n)
     assert fit.reduced_chi2 < 1e-12 and fit.dof == 3 * 30 - len(names)
+
+
+# ---- the scale of the constants: (q, r, b, a, t, Delta H) together --------------------------
+def test_scaling_q_r_b_a_t_and_free_space_together_leaves_u_v_and_p_unchanged():
+    """The exact symmetry behind the scale degeneracy (an identity of the model, not of the fit)."""
+    import dataclasses
+
+    base = ChannelProblem(gamma=0.1, delta=0.02, free_space=0.1, wall_restitution=0.7, q=0.8, r=1.1, a=0.9, t=1.3)
+    y = np.linspace(0, 1, 41)
+    ref = grainflow.solve_steady(base, n_points=3)
+    for k in (0.5, 3.0):
+        p = dataclasses.replace(base, gamma=base.gamma * k, q=base.q * k, r=base.r * k, a=base.a * k, t=base.t * k,
+                                free_space=base.free_space * k)
+        s = grainflow.solve_steady(p, n_points=3)
+        for name in ("flow_velocity", "thermal_velocity"):
+            assert np.allclose(s.evaluate(y)[name], ref.evaluate(y)[name], rtol=1e-11, atol=0)
+        assert s.scalars["pressure"] == pytest.approx(ref.scalars["pressure"], rel=1e-11)
+        # only the density profiles see the factor: s/d is proportional to Delta H
+        assert np.allclose(s.evaluate(y)["gap"], k * ref.evaluate(y)["gap"], rtol=1e-11)
+
+
+def test_fitting_the_free_space_with_all_scale_constants_from_u_and_t_is_refused():
+    data = data_of(TRUE, ("flow_velocity", "granular_temperature"))
+    with pytest.raises(InputError, match=r"^fit must be constants these observables can separate") as e:
+        fit_constants(START, data, ["q", "r", "b", "a", "free_space"])
+    msg = str(e.value)
+    assert "q*s, r*s, b*s, a*s, free_space*s" in msg and "only density data" in msg
+
+
+def test_the_fitted_constants_are_proportional_to_the_fixed_free_space():
+    """Fitted at ΔH and at 1.7 ΔH, the same U and T give q, r, b, a 1.7 times larger; the summary says why."""
+    import dataclasses
+
+    data = data_of(TRUE, ("flow_velocity", "granular_temperature"))
+    names = ["q", "r", "b", "a"]
+    one = fit_constants(START, data, names)
+    two = fit_constants(dataclasses.replace(START, free_space=0.17), data, names)
+    for n in names:
+        assert two.values[n] == pytest.approx(1.7 * one.values[n], rel=1e-6), n
+        # a with START's e_w = 0.5 instead of 0.7: the same a (1 - e_w^2), 1 * 0.51 / 0.75 = 0.68
+        assert one.values[n] == pytest.approx({"q": 0.8, "r": 1.1, "b": 1.0, "a": 0.68}[n], rel=1e-6), n
+    assert one.scale_note.startswith("scale: q, r, b, a are proportional to the fixed free space Delta H = 0.1")
+    assert one.scale_note in one.summary()
+
+
+def test_density_data_fix_the_scale():
+    """With ν(y) among the data the free space is fitted too, and the true constants come back."""
+    data = data_of(TRUE, ("flow_velocity", "granular_temperature", "solid_fraction"))
+    import dataclasses
+
+    fit = fit_constants(dataclasses.replace(START, free_space=0.15), data, ["q", "r", "free_space", "wall_restitution"])
+    assert fit.values["free_space"] == pytest.approx(0.1, rel=1e-6)
+    assert fit.values["q"] == pytest.approx(0.8, rel=1e-6) and fit.values["r"] == pytest.approx(1.1, rel=1e-6)
+    assert fit.scale_note == ""

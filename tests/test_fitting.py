@@ -52,10 +52,11 @@ def test_inseparable_combinations_are_refused_before_any_solving():
 
 def test_the_refused_combinations_really_leave_the_profiles_unchanged():
     """The exponents behind the refusals, checked on the solver: the profiles are unchanged along them."""
+    from grainflow.density import DensityLaw
     from grainflow.fitting import _observables
 
     y = np.linspace(0, 1, 41)
-    base = _observables(TRUE, y, np.pi / 6)
+    base = _observables(TRUE, y, DensityLaw())
     moved = {  # t alone; a (1 - e_w^2) fixed; r, b, a scaled together (density profiles only)
         "t": (dataclass_replace(TRUE, t=2.7), OBSERVABLES),
         "a, e_w": (dataclass_replace(TRUE, a=2.0, wall_restitution=np.sqrt(1 - (1 - 0.7**2) / 2)), OBSERVABLES),
@@ -63,16 +64,16 @@ def test_the_refused_combinations_really_leave_the_profiles_unchanged():
         "q": (dataclass_replace(TRUE, q=3.0), ("gap", "gap_over_diameter", "solid_fraction")),
     }
     for label, (p, keys) in moved.items():
-        other = _observables(p, y, np.pi / 6)
+        other = _observables(p, y, DensityLaw())
         for k in keys:
             np.testing.assert_allclose(other[k], base[k], rtol=1e-9, atol=1e-12 * np.abs(base[k]).max(),
                                        err_msg=f"{label}: {k}")
     # q enters the shapes not at all, the amplitudes as V ~ q^(-1/4) and U ~ q^(-3/4): the exponents of the refusals
-    other = _observables(dataclass_replace(TRUE, q=TRUE.q * 2), y, np.pi / 6)
+    other = _observables(dataclass_replace(TRUE, q=TRUE.q * 2), y, DensityLaw())
     np.testing.assert_allclose(other["thermal_velocity"], base["thermal_velocity"] * 2**-0.25, rtol=1e-9)
     np.testing.assert_allclose(other["flow_velocity"], base["flow_velocity"] * 2**-0.75, rtol=1e-9, atol=1e-14)
     # and the directions that are not refused do change them
-    assert np.abs(_observables(dataclass_replace(TRUE, q=1.6), y, np.pi / 6)["flow_velocity"]
+    assert np.abs(_observables(dataclass_replace(TRUE, q=1.6), y, DensityLaw())["flow_velocity"]
                   - base["flow_velocity"]).max() > 1e-3
 
 

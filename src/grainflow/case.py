@@ -85,8 +85,10 @@ SCHEMA = {
         "depth": (_DEM["depth"], "slab depth of a 3D run, in grain diameters"),
         "wall_gap": (_DEM["wall_gap"], "gap between neighbouring frozen wall grains, in grain diameters, in [0, 0.9] (roughness)"),
         "friction": (_DEM["friction"], "Coulomb friction coefficient of the contacts (0: frictionless)"),
-        "solid_fraction": (None, "mean solid fraction of the DEM (default: (pi/4 or pi/6) (1 - Delta H), the model's "
-                                 "density law in 2 or 3 dimensions; si.solid_fraction for a 3D si case)"),
+        "solid_fraction": (None, "mean solid fraction of the DEM (default: nu_cell (1 - D Delta H / 3), nu_cell = pi/4 "
+                                 "for disks (D = 2), pi/6 for spheres (D = 3), the model's density law; "
+                                 "si.solid_fraction for a 3D si case); when given, the model's Delta H follows "
+                                 "from it, (3/D) (1 - solid_fraction / nu_cell)"),
         "stiffness": (_DEM["stiffness"], "Hookean normal stiffness k_n in m g / d"),
         "steps_per_contact": (_DEM["steps_per_contact"], "time steps per binary contact"),
         "initial_temperature": (_DEM["initial_temperature"], "hot start: granular temperature per component, units g d"),

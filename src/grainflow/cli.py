@@ -183,9 +183,10 @@ def _parser() -> argparse.ArgumentParser:
                                     "from the file's recorded inputs unless flags or --case give them.")
     ft.add_argument("data", help="profile file: CSV, or the NetCDF file of grainflow transient")
     ft.add_argument("--fit", dest="fit_names", required=True, metavar="NAMES",
-                    help="comma-separated constants to fit among q, r, a, b, wall_restitution, slip_length and "
-                         "a_right, wall_restitution_right, slip_length_right (the wall at Y = 1); t is not "
-                         "determined by profiles")
+                    help="comma-separated constants to fit among q, r, a, b, wall_restitution, slip_length, "
+                         "a_right, wall_restitution_right, slip_length_right (the wall at Y = 1) and free_space "
+                         "(with density data: q, r, b, a and Delta H scale together); t is not determined by "
+                         "profiles")
     ft.add_argument("--observables", metavar="NAMES",
                     help="comma-separated columns to fit (default: flow_velocity, one of granular_temperature / "
                          "thermal_velocity and one of solid_fraction / gap_over_diameter / gap, a column with error "
@@ -196,6 +197,9 @@ def _parser() -> argparse.ArgumentParser:
     ft.add_argument("--time", dest="snapshot_time", metavar="T",
                     help="NetCDF file of grainflow transient: the snapshot nearest to time T (default: the last)")
     ft.add_argument("--plot", metavar="FILE", help="write data against model to FILE (.png, .pdf or .svg)")
+    ft.add_argument("--dimension", metavar="D", default=None,
+                    help="2 (disks) or 3 (spheres): the density law nu = nu_cell (1 + s/d)^-D and T = V^2/D of the "
+                         "data (default: as a grainflow dem file records, else 3)")
     ft.add_argument("--case", metavar="FILE", help="start from this case file; the flags override it")
     for flag, (name, hlp) in _PARAMS.items():
         ft.add_argument(flag, dest=name, default=None, metavar="X",
@@ -556,7 +560,7 @@ def _dispatch(args) -> int:
         # errors about the data file, the recorded inputs and the fit's own options are printed as they are
         # (they name the file, row and column, or the option); the others name their flag below
         own = {"plot": "--plot", "units": "--units", "y_unit": "--y-unit", "time": "--time",
-               "observables": "--observables"}
+               "observables": "--observables", "dimension": "--dimension"}
         given = [f for f, (d, _) in {**_PARAMS, **_SI, **_SLIP, **_RIGHT_WALL}.items()
                  if getattr(args, d, None) is not None]
         given += [f for f, d in _CONSTANTS.items() if getattr(args, d, None) is not None]
@@ -628,10 +632,15 @@ def _dispatch(args) -> int:
             else:
                 start, scale = prob, None  # SI columns then need the channel the file records
                 b0 = _float("b", extra["b"], "a positive number") if extra.get("b") is not None else 1.0
-                packing = _float("max_packing", extra["max_packing"], "in (0, 0.75]") \
-                    if extra.get("max_packing") is not None else math.pi / 6
+                packing = _float("max_packing", extra["max_packing"], "in (0, 1)") \
+                    if extra.get("max_packing") is not None else None
+            dim_text = args.dimension if args.dimension is not None else \
+                table.recorded.get("dem_dimension", ("3",))[0]
+            if str(dim_text).strip() not in ("2", "3"):
+                raise InputError("dimension", "2 (disks) or 3 (spheres)", dim_text)
             data = table.data(scale=scale, observables=args.observables)
-            fit = fit_constants(start, data, args.fit_names, b=b0, max_packing=packing)
+            fit = fit_constants(start, data, args.fit_names, b=b0, max_packing=packing,
+                                dimension=int(str(dim_text).strip()))
         except InputError as exc:
             if exc.parameter in own:
                 print(f"grainflow fit: error: {own[exc.parameter]}: {exc}", file=sys.stderr)
@@ -649,7 +658,7 @@ def _dispatch(args) -> int:
         print("start and fixed values from " + ("; ".join(sources) or "the defaults"))
         print(fit.summary())
         if args.plot:
-            print(f"wrote {plot_fit(fit, data, args.plot, max_packing=packing)}")
+            print(f"wrote {plot_fit(fit, data, args.plot)}")
     elif args.command == "init":
         from pathlib import Path
 

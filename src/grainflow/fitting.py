@@ -10,13 +10,14 @@ name                      model variable                              SI column 
 ========================  ==========================================  =========================
 ``flow_velocity``         :math:`U = u/\sqrt{gh}`                     m/s (:math:`\sqrt{gh}`)
 ``thermal_velocity``      :math:`V = \bar v/\sqrt{gh}`                m/s (:math:`\sqrt{gh}`)
-``granular_temperature``  :math:`T = V^2/3 = \bar v^2/(3gh)`          m²/s² (gh)
+``granular_temperature``  :math:`T = V^2/D = \bar v^2/(Dgh)`          m²/s² (gh)
 ``gap``                   :math:`S = s/h = t\delta V^2/P_0`           m (h)
 ``gap_over_diameter``     :math:`s/d = tV^2/P_0`                      dimensionless
-``solid_fraction``        :math:`\nu = \nu_{max}(1 + s/d)^{-3}`       dimensionless
+``solid_fraction``        :math:`\nu = \nu_{cell}(1 + s/d)^{-D}`      dimensionless
 ========================  ==========================================  =========================
 
-and ``y`` itself (m, divided by h). The model side is :func:`_observables`.
+and ``y`` itself (m, divided by h), for grains in D = 2 or 3 dimensions (``dimension``; the
+density law and T of :class:`grainflow.density.DensityLaw`). The model side is :func:`_observables`.
 
 Data files (:func:`read_profiles`)
 ----------------------------------
@@ -58,6 +59,17 @@ that ends on a bound of the fit has no standard error: it is reported as a limit
 
 What the data cannot determine is refused, not reported
 --------------------------------------------------------
+The scale of the constants
+--------------------------
+U, V and the wall pressure are unchanged when q, r, b, a, t and the free space ΔH are all
+multiplied by one factor (the exponents below with V, U ∝ √ΔH): only the density profiles,
+s/d ∝ ΔH, fix it. ΔH itself comes from the mean solid fraction and the reference cell
+packing ν_cell of the density law, a choice. So a fit of velocity and temperature profiles
+determines these constants only relative to ΔH: with ``free_space`` fixed (the default),
+:attr:`FitResult.scale_note` says that the fitted values are proportional to it, and fitting
+``free_space`` together with all of them from U and T is refused with this combination
+named; with solid-fraction (or gap) data ``free_space`` can be fitted, which fixes ν_cell.
+
 The profiles depend on the constants only through (docs/model.md)
 :math:`\beta = \gamma/(r\delta^2)` with :math:`\gamma = b(1-\epsilon^2)`, the wall
 coefficients :math:`\kappa_w = a(1-e_w^2)/(2r\delta)` ([14]) and the slip lengths (which
@@ -96,7 +108,11 @@ from .problem import ChannelProblem
 from .solution import solve_steady
 
 FITTABLE = ("t", "q", "r", "a", "b", "wall_restitution", "slip_length", "a_right", "wall_restitution_right",
-            "slip_length_right")
+            "slip_length_right", "free_space")
+#: the constants that scale with the free space: U, V and P are unchanged when (q, r, b, a, t, ΔH) are all
+#: multiplied by one factor (β ~ b/r, κ_w ~ a/r, V ~ (q r)^(-1/4) ΔH^(1/2), U ~ r^(1/4) q^(-3/4) ΔH^(1/2),
+#: P ~ t (q r)^(-1/2)); only the density profiles (s/d ~ ΔH) fix the factor
+SCALE_CONSTANTS = ("q", "r", "b", "a", "t", "a_right")
 OBSERVABLES = ("flow_velocity", "thermal_velocity", "granular_temperature", "gap", "gap_over_diameter",
                "solid_fraction")
 
@@ -104,10 +120,10 @@ OBSERVABLES = ("flow_velocity", "thermal_velocity", "granular_temperature", "gap
 OBSERVABLE_LABELS = {
     "flow_velocity": r"$U = u/\sqrt{gh}$",
     "thermal_velocity": r"$V = \bar{v}/\sqrt{gh}$",
-    "granular_temperature": r"$T = V^2/3 = \bar{v}^2/(3gh)$",
+    "granular_temperature": r"$T = V^2/D = \bar{v}^2/(Dgh)$",
     "gap": r"$S = s/h$",
     "gap_over_diameter": r"$s/d$",
-    "solid_fraction": r"$\nu = \nu_{max}(1 + s/d)^{-3}$",
+    "solid_fraction": r"$\nu = \nu_{cell}(1 + s/d)^{-D}$",
 }
 
 #: one measurement in different forms: the fit takes one column per group (the first present, one with errors first)
@@ -737,36 +753,44 @@ def _nc_unit(var):
 # ---------------------------------------------------------------------------------------------
 # The model
 # ---------------------------------------------------------------------------------------------
-def _observables(problem, y, max_packing):
-    r"""Every observable of the model at the points ``y``: U, V, T = V²/3, S, s/d and ν = ν_max (1 + s/d)⁻³."""
+def _observables(problem, y, law):
+    r"""Every observable of the model at the points ``y``: U, V, T = V²/D, S, s/d and ν = ν_cell (1 + s/d)^−D.
+
+    ``law`` is the :class:`~grainflow.density.DensityLaw` of the grains (D and ν_cell).
+    """
     e = solve_steady(problem, n_points=3).evaluate(y)
     v, gap = e["thermal_velocity"], e["gap"]
     sd = gap / problem.delta
-    return {"flow_velocity": e["flow_velocity"], "thermal_velocity": v, "granular_temperature": v**2 / 3,
-            "gap": gap, "gap_over_diameter": sd, "solid_fraction": max_packing * (1 + sd) ** -3}
+    return {"flow_velocity": e["flow_velocity"], "thermal_velocity": v, "granular_temperature": law.granular_temperature(v),
+            "gap": gap, "gap_over_diameter": sd, "solid_fraction": law.solid_fraction(sd)}
 
 
 def _logistic(v):
     return 1.0 / (1.0 + math.exp(-v))
 
 
-def _model(problem: ChannelProblem, b0: float, names, theta, y, max_packing):
+def _model(problem: ChannelProblem, b0: float, names, theta, y, law):
     kw = {}
     for n, v in zip(names, theta):
-        if n in ("wall_restitution", "wall_restitution_right"):
+        if n in _UNIT_INTERVAL:
             kw[n] = _logistic(v)  # (0, 1)
         elif n == "b":
             kw["gamma"] = problem.gamma * math.exp(v) / b0  # gamma = b (1 - eps^2), eps fixed
         else:
             kw[n] = math.exp(v)
     p = dataclasses.replace(problem, **kw)
-    return _observables(p, y, max_packing), p
+    return _observables(p, y, law), p
+
+
+#: fitted through a logistic map onto (0, 1) instead of in log space
+_UNIT_INTERVAL = ("wall_restitution", "wall_restitution_right", "free_space")
 
 
 def _start_value(problem: ChannelProblem, n: str, b: float) -> float:
     """The fit variable of ``n`` at the start (log of a constant, logit of e_w)."""
-    if n in ("wall_restitution", "wall_restitution_right"):
-        e = problem.wall_restitution if n == "wall_restitution" else problem.restitution_right
+    if n in _UNIT_INTERVAL:
+        e = {"wall_restitution": problem.wall_restitution, "wall_restitution_right": problem.restitution_right,
+             "free_space": problem.free_space}[n]
         e = min(max(e, 1e-6), 1 - 1e-6)
         return math.log(e / (1 - e))
     if n == "b":
@@ -807,9 +831,11 @@ def _structural_rows(problem: ChannelProblem, names, observables):
     if groups["velocity"] or not symmetric:  # slip: U itself, and for unequal walls Sigma0 and with it V
         rows += [{w0["c"]: 1.0}, {w1["c"]: 1.0}]
     if groups["thermal"]:
-        rows.append({"q": -0.25, "r": -0.25})  # V ~ (q r)^(-1/4)
+        rows.append({"q": -0.25, "r": -0.25, "free_space": 0.5})  # V ~ (q r)^(-1/4) Delta H^(1/2)
     if groups["velocity"]:
-        rows.append({"q": -0.75, "r": 0.25})  # U ~ r^(1/4) q^(-3/4)
+        rows.append({"q": -0.75, "r": 0.25, "free_space": 0.5})  # U ~ r^(1/4) q^(-3/4) Delta H^(1/2)
+    if any(k in observables for k in ("gap", "gap_over_diameter", "solid_fraction")):
+        rows.append({"free_space": 1.0})  # s/d = Delta H V^2/(3 int V^2): the shape of V times Delta H
     return rows, symmetric
 
 
@@ -838,6 +864,9 @@ def _combination(vec, names) -> str:
 def _why(names_in, observables, symmetric, problem) -> str:
     """The physics behind an inseparable combination, for the message."""
     s = set(names_in)
+    if "free_space" in s and s - {"free_space"} <= set(SCALE_CONSTANTS) | {"wall_restitution", "slip_length"}:
+        return ("U, V and P are unchanged when q, r, b, a, t and Delta H are scaled together; only density data "
+                "(solid_fraction, gap_over_diameter or gap: s/d ~ Delta H) fix the scale")
     if s == {"t"}:
         return ("t does not enter U, V, T, s/h, s/d or nu: it cancels between P0 ~ t and the normalisation [16]; "
                 "only the wall pressure measures it")
@@ -905,6 +934,8 @@ class FitResult:
         name -> "lower" or "upper" for constants stopped at a bound of the fit (1e-3 or 1e3).
     fixed : dict
         The parameters of the problem that were not fitted.
+    density : DensityLaw
+        The density law of the data (D, ν_cell) that the observables used.
     """
 
     names: tuple
@@ -923,6 +954,25 @@ class FitResult:
     error_bars: bool = True
     at_bounds: dict = field(default_factory=dict)
     fixed: dict = field(default_factory=dict)
+    density: object = None
+
+    @property
+    def scale_note(self) -> str:
+        """What sets the scale of the fitted constants ('' if no fitted constant scales with ΔH).
+
+        U, V and P are unchanged when q, r, b, a, t and ΔH are multiplied together; with
+        ΔH fixed the fitted values of these constants are proportional to it, and so to
+        the choice of ν_cell behind it (ΔH = (3/D)(1 − ν̄/ν_cell)).
+        """
+        scaled = [n for n in self.names if n in SCALE_CONSTANTS]
+        if not scaled or "free_space" in self.names:
+            return ""
+        dh = self.problem.free_space
+        law = self.density
+        ref = f", from nu_cell = {law.cell_packing:.4g} ({law.dimension}-D)" if law is not None else ""
+        return (f"scale: {', '.join(scaled)} are proportional to the fixed free space Delta H = {dh:.6g}{ref}: "
+                "U, V and P stay the same when q, r, b, a, t and Delta H are scaled together, and only density "
+                "data fix the factor (fit free_space with them)")
 
     def summary(self) -> str:
         """The fitted constants as an aligned table, the fixed parameters, χ² and the correlation matrix."""
@@ -954,6 +1004,8 @@ class FitResult:
                 cells = [f"{self.correlation[i, j]:{cw}.3f}" if math.isfinite(self.correlation[i, j])
                          else f"{'-':>{cw}s}" for j in idx]
                 lines.append(f"  {self.names[i]:{w}s} " + " ".join(cells))
+        if self.scale_note:
+            lines.append("  " + self.scale_note)
         if not self.success:
             lines.append(f"  least_squares: {self.message}")
         return "\n".join(lines)
@@ -989,7 +1041,7 @@ def _check_data(data: ProfileData):
     return y, obs, vals, errs
 
 
-def fit_constants(problem: ChannelProblem, data: ProfileData, names, *, b=1.0, max_packing=math.pi / 6,
+def fit_constants(problem: ChannelProblem, data: ProfileData, names, *, b=1.0, max_packing=None, dimension=3,
                   rank_tol=1e-6) -> FitResult:
     r"""Fit the constants ``names`` to ``data`` by weighted least squares, starting from ``problem``.
 
@@ -1003,9 +1055,12 @@ def fit_constants(problem: ChannelProblem, data: ProfileData, names, *, b=1.0, m
         Constants among :data:`FITTABLE` (a comma-separated string is split).
     b : float
         The value of b in ``problem`` (γ = b(1 − ε²)); fitting b keeps ε fixed.
-    max_packing : float
-        ν_max of the density law ν = ν_max (1 + s/d)⁻³ (the SI channel's; π/6 for the
-        model's cubic cell).
+    max_packing : float, optional
+        ν_cell of the density law ν = ν_cell (1 + s/d)^−D (the SI channel's ν_max; default
+        the model's cell of the dimension, π/4 or π/6).
+    dimension : int
+        D = 2 (disks) or 3 (spheres): the density law and T = V²/D of the data
+        (:class:`grainflow.density.DensityLaw`).
     rank_tol : float
         Relative singular value of the weighted Jacobian below which a direction counts as
         not determined by the data.
@@ -1036,8 +1091,12 @@ def fit_constants(problem: ChannelProblem, data: ProfileData, names, *, b=1.0, m
         raise InputError("problem", "a ChannelProblem (for an SI channel: its .problem)", type(problem).__name__)
     if isinstance(b, bool) or not isinstance(b, (int, float)) or not (math.isfinite(b) and b > 0):
         raise InputError("b", "a positive finite number", b)
-    if isinstance(max_packing, bool) or not isinstance(max_packing, (int, float)) or not 0 < max_packing <= 0.75:
-        raise InputError("max_packing", "in (0, 0.75]", max_packing)
+    from .density import DensityLaw
+
+    try:
+        law = DensityLaw(dimension, max_packing)
+    except InputError as exc:
+        raise exc.renamed("max_packing" if exc.parameter == "cell_packing" else exc.parameter) from None
     y, obs, vals, errs = _check_data(data)
     n_data = len(obs) * y.size
     if n_data <= len(names):
@@ -1049,7 +1108,7 @@ def fit_constants(problem: ChannelProblem, data: ProfileData, names, *, b=1.0, m
             raise InputError(n, "finite for a fit (the steady model has no steady state with a frictionless wall)", c)
     _refuse_structural(problem, names, obs)
     try:
-        _observables(problem, np.array([0.5]), max_packing)
+        _observables(problem, np.array([0.5]), law)
     except SolverError as exc:
         raise SolverError(f"no steady solution at the start values of the fit: {exc}") from None
 
@@ -1070,22 +1129,22 @@ def fit_constants(problem: ChannelProblem, data: ProfileData, names, *, b=1.0, m
 
     def resid(theta):
         try:
-            pred, _ = _model(problem, b, names, theta, y, max_packing)
+            pred, _ = _model(problem, b, names, theta, y, law)
         except (InputError, SolverError, ArithmeticError):
             return np.full(n_data, big)  # a failed model point: a large residual steers the trust region away
         with np.errstate(over="ignore", invalid="ignore"):
             r = np.concatenate([pred[k] for k in obs]) * weight - target
         return np.clip(np.nan_to_num(r, nan=big, posinf=big, neginf=-big), -big, big)
 
-    lo = np.array([-30.0 if n.startswith("wall_restitution") else math.log(CONSTANT_BOUNDS[0]) for n in names])
-    hi = np.array([30.0 if n.startswith("wall_restitution") else math.log(CONSTANT_BOUNDS[1]) for n in names])
+    lo = np.array([-30.0 if n in _UNIT_INTERVAL else math.log(CONSTANT_BOUNDS[0]) for n in names])
+    hi = np.array([30.0 if n in _UNIT_INTERVAL else math.log(CONSTANT_BOUNDS[1]) for n in names])
     start = np.clip([_start_value(problem, n, b) for n in names], lo, hi)
     res = least_squares(resid, start, bounds=(lo, hi), method="trf", x_scale="jac", xtol=1e-14, ftol=1e-14,
                         gtol=1e-14, max_nfev=200 * (len(names) + 1))
     if res.status == 0:
         raise SolverError(f"the fit did not converge in {res.nfev} model evaluations ({res.message})")
     try:
-        _, p_fit = _model(problem, b, names, res.x, y, max_packing)
+        _, p_fit = _model(problem, b, names, res.x, y, law)
         r_fit = resid(res.x)
     except (InputError, SolverError) as exc:
         raise SolverError(f"no steady solution at the fitted constants: {exc}") from None
@@ -1102,7 +1161,7 @@ def fit_constants(problem: ChannelProblem, data: ProfileData, names, *, b=1.0, m
         e[j] = step
         jac[:, j] = (resid(res.x + e) - resid(res.x - e)) / (2 * step)
     at_bounds = {n: ("lower" if res.active_mask[i] < 0 else "upper") for i, n in enumerate(names)
-                 if res.active_mask[i] != 0 and not n.startswith("wall_restitution")}
+                 if res.active_mask[i] != 0 and n not in _UNIT_INTERVAL}
     free = [i for i, n in enumerate(names) if n not in at_bounds]
     jf = jac[:, free]
     cov_theta = np.full((len(names), len(names)), math.nan)
@@ -1128,7 +1187,7 @@ def fit_constants(problem: ChannelProblem, data: ProfileData, names, *, b=1.0, m
         cov_theta[np.ix_(free, free)] = c
     vals_out, deriv = {}, []
     for n, th in zip(names, res.x):
-        if n.startswith("wall_restitution"):
+        if n in _UNIT_INTERVAL:
             v = _logistic(th)
             deriv.append(v * (1 - v))
         else:
@@ -1148,7 +1207,7 @@ def fit_constants(problem: ChannelProblem, data: ProfileData, names, *, b=1.0, m
     return FitResult(names=names, values=vals_out, standard_errors=se, correlation=corr, chi2=chi2,
                      reduced_chi2=chi2 / dof, unidentifiable=[], problem=p_fit, success=bool(res.success),
                      message=str(res.message), n_data=n_data, dof=dof, observables=tuple(obs),
-                     error_bars=have_errors, at_bounds=at_bounds, fixed=fixed)
+                     error_bars=have_errors, at_bounds=at_bounds, fixed=fixed, density=law)
 
 
 def check_plot_path(path) -> Path:
@@ -1164,7 +1223,7 @@ def check_plot_path(path) -> Path:
     return p
 
 
-def plot_fit(fit: FitResult, data: ProfileData, path, max_packing=math.pi / 6):
+def plot_fit(fit: FitResult, data: ProfileData, path):
     """Data (with error bars) against the fitted model, one panel per observable in ``data.values``.
 
     Each panel's y label is the observable's entry of ``OBSERVABLE_LABELS`` (else the
@@ -1177,8 +1236,8 @@ def plot_fit(fit: FitResult, data: ProfileData, path, max_packing=math.pi / 6):
         Every observable it holds gets a panel (in the order of ``OBSERVABLES``, then any other).
     path : path
         The figure; PNG, PDF or SVG by the suffix (written under a temporary name and renamed).
-    max_packing : float
-        ν_max of the model's solid fraction.
+
+    The model's solid fraction and temperature follow the fit's density law (``fit.density``).
 
     Returns
     -------
@@ -1190,9 +1249,12 @@ def plot_fit(fit: FitResult, data: ProfileData, path, max_packing=math.pi / 6):
     obs = [k for k in known if k in data.values] + [k for k in data.values if k not in known]
     labels = {**STYLE_LABELS, **globals().get("OBSERVABLE_LABELS", {})}
     yy = np.linspace(0, 1, 401)
-    model = _observables(fit.problem, yy, max_packing)
+    from .density import DensityLaw
+
+    model = _observables(fit.problem, yy, fit.density if fit.density is not None else DensityLaw())
 
     symbols = {"t": "t", "q": "q", "r": "r", "a": "a", "b": "b", "wall_restitution": "e_w", "slip_length": "c/d",
+               "free_space": "\\Delta H",
                "a_right": "a_{Y=1}", "wall_restitution_right": "e_{w,Y=1}", "slip_length_right": "c_{Y=1}/d"}
 
     def constant(n):

@@ -9,13 +9,15 @@ given in ``[dem]``). ``[dem]`` holds what only a particle simulation needs.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from ..errors import InputError, SolverError
-from .channel import CELL_PACKING, DemChannel, DemNumerics
+from ..density import DensityLaw
+from .channel import DemChannel, DemNumerics
 
 _NUMERICS = ("steps_per_contact", "initial_temperature", "seed", "t_max", "segment", "window", "drift_tolerance",
              "balance_tolerance", "average_time", "block_time", "sample_interval", "bin_width")
@@ -43,11 +45,20 @@ def dem_setup(case):
             raise InputError("channel.gamma", "below 1 for a DEM run (restitution = sqrt(1 - gamma) > 0)", base.gamma)
         eps = math.sqrt(1.0 - base.gamma)
     nu = d["solid_fraction"]
+    law = DensityLaw(dim)
     if nu is None:
         if si and dim == 3 and case.values["si"]["free_space"] is None:
             nu = float(case.values["si"]["solid_fraction"])
         else:
-            nu = CELL_PACKING[dim] * (1.0 - base.free_space)
+            # the model's mean solid fraction in this dimension: nu_cell (1 - D Delta H / 3)
+            nu = law.mean_solid_fraction(base.free_space)
+    elif not isinstance(nu, bool) and isinstance(nu, (int, float)):
+        # a solid fraction given for the DEM: the model's free space follows from it by the same density
+        # law, so that the two sides always hold the same grains (channel.free_space is not used)
+        try:
+            base = dataclasses.replace(base, free_space=law.free_space(nu))
+        except InputError as exc:
+            raise exc.renamed("dem.solid_fraction") from None
     width = 1.0 / base.delta
     if not 3 <= width <= 2000:
         if si:
@@ -116,24 +127,23 @@ def _write_profiles_csv(result, path, problem=None):
     r"""The DEM profiles that the comparison fits, in the CSV format of ``grainflow fit``.
 
     Columns: y = Y = (y − d/2)/h, the flow velocity U = u/√(gh) and the granular temperature
-    T = V²/3 = v̄²/(3gh) with their standard errors, at the bins inside the channel that hold
+    T = V²/D = v̄²/(Dgh) (D = 2 disks, 3 spheres) with their standard errors, at the bins inside the channel that hold
     grains: :func:`grainflow.dem.compare.profile_data`, whose error bars are the block
     standard errors floored at 1 % of each profile's largest value, as the comparison's fit
-    weights them. (The DEM's solid fraction is not written: its density law in two
-    dimensions is not the model's ν = ν_max (1 + s/d)⁻³.)
+    weights them. (The DEM's solid fraction is not written: the fit does not take it by
+    default, since it fixes only the scale of the constants; see :mod:`grainflow.fitting`.)
 
     Leading comment lines say how the file was made: ``# parameter dem_<name> = <value>`` for
     the DEM channel and numerics, and ``# parameter <name> = <value>`` for the model problem
     that ``grainflow fit`` starts from — ``problem`` if given (the case's), else the model
-    equivalents of the DEM channel: δ = d/h, γ = 1 − ε² (b = 1), ΔH = 1 − ν̄/ν_cell (when in
-    (0, 1)) and the wall restitutions.
+    equivalents of the DEM channel: δ = d/h, γ = 1 − ε² (b = 1), ΔH = (3/D)(1 − ν̄/ν_cell)
+    (:class:`grainflow.density.DensityLaw`; when in (0, 1)) and the wall restitutions.
     """
     import csv
     import dataclasses
 
     import numpy as np
 
-    from .channel import CELL_PACKING
     from .compare import profile_data
 
     data = profile_data(result)
@@ -144,9 +154,10 @@ def _write_profiles_csv(result, path, problem=None):
                       slip_length_right=problem.slip_right)
     else:
         params = {"gamma": 1.0 - ch.restitution**2, "delta": 1.0 / ch.width}
-        free = 1.0 - ch.solid_fraction / CELL_PACKING[ch.dimension]
-        if 0 < free < 1:
-            params["free_space"] = free
+        try:
+            params["free_space"] = DensityLaw(ch.dimension).free_space(ch.solid_fraction)
+        except InputError:
+            pass  # a solid fraction outside the model's range: no free space to record
         params["wall_restitution"] = ch.wall_restitution
         if ch.wall_restitution_right is not None:
             params["wall_restitution_right"] = ch.wall_restitution_right
@@ -155,7 +166,8 @@ def _write_profiles_csv(result, path, problem=None):
     keep = np.all([np.isfinite(a) for a in arrays], axis=0)  # bins without grains have no values
     with open(path, "w", newline="") as fh:
         fh.write("# grainflow dem: profiles across the channel, y = Y = (y - d/2)/h, U = u/sqrt(g h), "
-                 "T = V^2/3 in g h; errors: block standard errors floored at 1 % of the largest value\n")
+                 f"T = V^2/D in g h (D = {ch.dimension}); errors: block standard errors floored at 1 % of the "
+                 "largest value\n")
         for group, obj in (("dem_", ch), ("dem_", result.numerics)):
             for f in dataclasses.fields(obj):
                 v = getattr(obj, f.name)

@@ -23,9 +23,7 @@ from dataclasses import dataclass
 
 from ..errors import InputError
 
-#: solid fraction of the model's density law rho = m/(s + d)^D at s = 0, by dimension D:
-#: the square cell (pi/4) for disks and the cubic cell (pi/6) for spheres
-CELL_PACKING = {2: math.pi / 4, 3: math.pi / 6}
+from ..density import CELL_PACKING  # noqa: E402,F401 (the model's cell, by dimension; re-exported)
 #: model constants fitted to a DEM run by default (``dem.fit``)
 DEFAULT_FIT = ("q", "r", "b", "a", "slip_length")
 #: densest start the lattice writer can place without overlaps (hexagonal / fcc at 1.015 d, less the walls)

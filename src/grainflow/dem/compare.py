@@ -5,7 +5,7 @@ U = u/√(gh), V = v̄/√(gh) with v̄² = Σᵢ Tᵢᵢ the mean square fluctu
 v̄), and the solid fraction ν. The model side is the steady solution of the case's
 :class:`~grainflow.ChannelProblem` — once with the case's constants (the paper's t = q =
 r = a = b = 1 unless the case says otherwise), once with constants fitted to the DEM's U
-and T = V²/3 profiles by :func:`grainflow.fitting.fit_constants` (the slip length among
+and T = V²/D profiles by :func:`grainflow.fitting.fit_constants` (the slip length among
 them: the DEM's rough walls slip, the paper's walls do not). U, V and ν do not depend on t;
 the wall pressure is proportional to it, so t is then set from the measured wall pressure
 (the fitted row matches P by construction). The model's ν follows its own
@@ -32,7 +32,8 @@ from ..fitting import FITTABLE, FitResult, ProfileData, fit_constants
 from ..problem import ChannelProblem
 from ..solution import solve_steady
 from .analysis import band_and_plug
-from .channel import CELL_PACKING, DEFAULT_FIT
+from ..density import DensityLaw
+from .channel import DEFAULT_FIT
 from .run import PLUG_THRESHOLD, DemResult
 
 TABLE_COLUMNS = ("shear_band_thickness_grains", "plug_fraction", "slip_velocity", "centre_velocity",
@@ -42,7 +43,7 @@ TABLE_COLUMNS = ("shear_band_thickness_grains", "plug_fraction", "slip_velocity"
 def _model_profiles(problem: ChannelProblem, y, dimension):
     sol = solve_steady(problem, n_points=3)
     e = sol.evaluate(np.clip(y, 0.0, 1.0))
-    nu = CELL_PACKING[dimension] * (1.0 + e["gap"] / problem.delta) ** (-dimension)
+    nu = DensityLaw(dimension).solid_fraction(e["gap"] / problem.delta)
     return {"flow_velocity": e["flow_velocity"], "thermal_velocity": e["thermal_velocity"], "solid_fraction": nu,
             "solution": sol}
 
@@ -58,13 +59,14 @@ def _row(problem: ChannelProblem, dimension) -> dict:
 
 
 def profile_data(result: DemResult) -> ProfileData:
-    """The DEM's U and T = V²/3 at the bins inside the channel, with their block errors, for the fit."""
+    """The DEM's U and T = V²/D at the bins inside the channel, with their block errors, for the fit."""
     p = result.profiles
     inside = (p["Y"] >= -1e-9) & (p["Y"] <= 1 + 1e-9) & np.isfinite(p["flow_velocity"])
     y = np.clip(p["Y"][inside], 0.0, 1.0)
     u, ue = p["flow_velocity"][inside], p["flow_velocity_err"][inside]
     v, ve = p["thermal_velocity"][inside], p["thermal_velocity_err"][inside]
-    temp, temp_err = v**2 / 3, 2 * v * ve / 3
+    dim = result.channel.dimension
+    temp, temp_err = v**2 / dim, 2 * v * ve / dim  # T per degree of freedom (density.DensityLaw)
 
     # a floor on the errors: a bin that happens to scatter little must not dominate the fit
     def floor(e, x):
@@ -188,7 +190,7 @@ def compare(result: DemResult, problem: ChannelProblem, fit_names=DEFAULT_FIT) -
     fit, err = None, None
     if fit_names:
         try:
-            fit = fit_constants(problem, profile_data(result), fit_names)
+            fit = fit_constants(problem, profile_data(result), fit_names, dimension=result.channel.dimension)
             if "t" not in fit_names:
                 # U, V and nu do not depend on t, the wall pressure is proportional to it: the measured
                 # pressure fixes t (so the fitted row matches P by construction)
