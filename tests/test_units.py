@@ -23,7 +23,9 @@ def test_si_outputs_from_the_dimensionless_solution():
     ref = grainflow.solve(gamma=0.19, delta=0.02, free_space=1 - 0.47 / (math.pi / 6), wall_restitution=0.7)
     g, h, rho = 9.81, 0.05, math.pi / 6 * 2500
     assert s.wall_pressure.to("Pa").magnitude == pytest.approx(ref.pressure * rho * g * h, rel=1e-12)
-    assert s.wall_shear_stress.to("Pa").magnitude == pytest.approx(0.5 * rho * g * h, rel=1e-12)  # half the weight
+    # half the weight of the grains, rho_s nu_bar g h / 2 with the given nu_bar = 0.47: 288.17 Pa (not nu_max rho_s)
+    assert s.wall_shear_stress.to("Pa").magnitude == pytest.approx(0.5 * 0.47 * 2500 * g * h, rel=1e-12)
+    assert s.wall_shear_stress.to("Pa").magnitude == pytest.approx(288.16875, rel=1e-12)
     np.testing.assert_allclose(s.flow_velocity.to("m/s").magnitude, ref.flow_velocity * math.sqrt(g * h), rtol=1e-12)
     np.testing.assert_allclose(s.granular_temperature.to("m^2/s^2").magnitude,
                                (ref.thermal_velocity * math.sqrt(g * h)) ** 2 / 3, rtol=1e-12)
@@ -117,8 +119,9 @@ def test_si_takes_unequal_walls_and_slip():
                           wall_restitution_right=0.9, a_right=0.8, slip_length=1.5, slip_length_right=0.5)
     g, h, rho = 9.81, 0.05, math.pi / 6 * 2500
     tau0, tau1 = s.wall_shear_stress.to("Pa").magnitude, s.wall_shear_stress_right.to("Pa").magnitude
-    assert tau0 == pytest.approx(ref.zero_stress_position * rho * g * h, rel=1e-12)
-    assert tau0 + tau1 == pytest.approx(rho * g * h, rel=1e-12)  # both walls together hold the column up
+    weight = 0.47 * 2500 * g * h  # the grains' weight per unit wall area
+    assert tau0 == pytest.approx(ref.zero_stress_position * weight, rel=1e-12)
+    assert tau0 + tau1 == pytest.approx(weight, rel=1e-12)  # both walls together hold the column up
     assert s.wall_slip_velocity.to("m/s").magnitude == pytest.approx(ref.wall_slip_velocity * math.sqrt(g * h), rel=1e-12)
     assert s.wall_thermal_velocity_right.to("m/s").magnitude == pytest.approx(
         ref.wall_thermal_velocity_right * math.sqrt(g * h), rel=1e-12)
@@ -147,3 +150,20 @@ def test_cli_si_with_unequal_walls(tmp_path):
     ref = solve_si(**GLASS, wall_restitution_right=0.9, slip_length=1.0)
     assert d["wall_shear_stress_right"] == pytest.approx(ref.wall_shear_stress_right.magnitude, rel=1e-13)
     assert d["dimensionless"]["wall_restitution_right"] == 0.9
+
+
+def test_the_example_depends_on_the_maximum_packing():
+    """ν_max sets ΔH = 1 − ν̄/ν_max: 0.64 instead of π/6 for the same beads makes them faster (the guide says so)."""
+    cubic, random = solve_si(**GLASS), solve_si(**GLASS, max_packing=0.64)
+    g, h = 9.81, 0.05
+    ref = grainflow.solve(gamma=0.19, delta=0.02, free_space=1 - 0.47 / 0.64, wall_restitution=0.7)
+    assert random.mean_flow_velocity.to("m/s").magnitude == pytest.approx(ref.mean_flow_velocity * math.sqrt(g * h),
+                                                                         rel=1e-12)
+    # the values an independent referee's check gave: 0.75 and 1.21 m/s, 47 and 87 kg/s per metre
+    assert cubic.mean_flow_velocity.to("m/s").magnitude == pytest.approx(0.75, abs=0.005)
+    assert random.mean_flow_velocity.to("m/s").magnitude == pytest.approx(1.21, abs=0.005)
+    assert cubic.discharge_per_depth.to("kg/s/m").magnitude == pytest.approx(47, abs=0.5)
+    assert random.discharge_per_depth.to("kg/s/m").magnitude == pytest.approx(87, abs=0.5)
+    # the weight, and so the wall shear stress, is the grains' whatever nu_max is
+    assert random.wall_shear_stress.to("Pa").magnitude == pytest.approx(cubic.wall_shear_stress.to("Pa").magnitude,
+                                                                       rel=1e-12)

@@ -337,10 +337,15 @@ def solve_si(channel: PhysicalChannel | None = None, *, n_points=201, method="fa
     mean_nu = float(simpson(nuf, x=yf))
     discharge = (ch.grain_density * simpson(nuf * e["flow_velocity"], x=yf) * vscale * h).to("kg/s/m")
     s = sol.scalars
+    # the walls carry the weight of the grains: rho_s nu_bar g h per unit wall area, with the mean solid
+    # fraction as given (exact by the force balance). The model's own momentum balance uses its leading-order
+    # density nu_max rho_s, heavier by the factor nu_max / nu_bar = 1/(1 - Delta H): an O(Delta H) difference
+    nu_given = ch.solid_fraction if ch.solid_fraction is not None else ch.max_packing * (1 - ch.free_space)
+    wscale = (ch.grain_density * nu_given * g * h).to("Pa")
     quantities = {
         "wall_pressure": s["pressure"] * pscale,
-        "wall_shear_stress": s["zero_stress_position"] * pscale,
-        "wall_shear_stress_right": (1.0 - s["zero_stress_position"]) * pscale,
+        "wall_shear_stress": s["zero_stress_position"] * wscale,
+        "wall_shear_stress_right": (1.0 - s["zero_stress_position"]) * wscale,
         "wall_thermal_velocity": s["wall_thermal_velocity"] * vscale,
         "wall_thermal_velocity_right": s["wall_thermal_velocity_right"] * vscale,
         "center_flow_velocity": s["center_flow_velocity"] * vscale,
@@ -357,8 +362,7 @@ def solve_si(channel: PhysicalChannel | None = None, *, n_points=201, method="fa
         "plug_width": (s["plug_fraction"] * h).to("mm"),
         "damping_length": (s["damping_length"] * h).to("mm") if math.isfinite(s["damping_length"]) else math.inf * ureg.mm,
         "mean_solid_fraction": mean_nu * ureg.dimensionless,
-        "solid_fraction_first_order_error": (mean_nu - (ch.solid_fraction if ch.solid_fraction is not None
-                                                         else ch.max_packing * (1 - ch.free_space))) * ureg.dimensionless,
+        "solid_fraction_first_order_error": (mean_nu - nu_given) * ureg.dimensionless,
         "max_gap_over_diameter": s["max_gap_over_diameter"] * ureg.dimensionless,
         "grain_diameter": d.to("mm"),
     }

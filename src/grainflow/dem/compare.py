@@ -198,6 +198,7 @@ def compare(result: DemResult, problem: ChannelProblem, fit_names=DEFAULT_FIT) -
                 t_fit = fit.problem.t * s["wall_pressure"] / p_model
                 fit = dataclasses.replace(fit, problem=dataclasses.replace(fit.problem, t=t_fit),
                                           names=fit.names + ("t",), values={**fit.values, "t": t_fit},
+                                          fixed={k: v for k, v in fit.fixed.items() if k != "t"},
                                           standard_errors={**fit.standard_errors, "t": t_fit * s["wall_pressure_err"]
                                                            / s["wall_pressure"]})
             rows["model (fitted)"] = _row(fit.problem, result.channel.dimension)
