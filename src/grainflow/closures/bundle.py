@@ -1,0 +1,196 @@
+r"""The :class:`Closure` bundle (one sub-model per role) and the registry of named closures."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..errors import InputError
+from ..validate import suggest
+from . import conductivity as _k, dissipation as _g, frictional as _f, pressure as _p, radial as _r, viscosity as _v
+from ._common import PowerOfTheta, dimension as _dimension
+from .extended import JenkinsExtendedDissipation
+from .garzo_dufty import GarzoDuftyConductivity, GarzoDuftyDissipation, GarzoDuftyPressure, GarzoDuftyViscosity
+from .haff import HaffConductivity, HaffDissipation, HaffGap, HaffPressure, HaffViscosity
+
+_ROLES = ("pressure", "viscosity", "conductivity", "dissipation")
+
+
+@dataclass(frozen=True)
+class Closure:
+    r"""A complete kinetic-theory closure: g0, p, μ, κ, Γ and the frictional stress (immutable).
+
+    Every method takes (φ, Θ, material) and returns SI values; ``*_dphi``/``*_dtheta`` are
+    the partial derivatives (see :mod:`grainflow.closures._common`).
+
+    Parameters
+    ----------
+    radial, pressure, viscosity, conductivity, dissipation, frictional
+        The sub-models (see :func:`available`).
+    dimension : int
+        2 (disks) or 3 (spheres); every sub-model with a ``dimension`` must agree, and the
+        spheres-only theories (Lun, Gidaspow, …) refuse 2.
+    name : str
+        The registry name, or "" for a hand-made bundle.
+    """
+
+    radial: object
+    pressure_model: PowerOfTheta
+    viscosity_model: PowerOfTheta
+    conductivity_model: PowerOfTheta
+    dissipation_model: PowerOfTheta
+    frictional: object = _f.NoFriction()
+    dimension: int = 3
+    name: str = ""
+
+    def __post_init__(self):
+        d = _dimension(self.dimension)
+        object.__setattr__(self, "dimension", d)
+        if not hasattr(self.radial, "_g0"):
+            raise InputError("radial", "a radial distribution of grainflow.closures.radial", self.radial)
+        for role in _ROLES:
+            model = getattr(self, role + "_model")
+            if not isinstance(model, PowerOfTheta):
+                raise InputError(role, "a grainflow.closures sub-model", model)
+            own = getattr(model, "dimension", 3)
+            if own != d:
+                raise InputError("dimension", f"{own}, the dimension of the {role} model {type(model).__name__}", d)
+        if not hasattr(self.frictional, "pressure"):
+            raise InputError("frictional", "a frictional model of grainflow.closures.frictional", self.frictional)
+
+    @property
+    def phi_max(self) -> float:
+        return self.radial.phi_max
+
+    def g0(self, phi):
+        return self.radial.g0(phi)
+
+    def _call(self, role, what, phi, theta, material):
+        model = getattr(self, role + "_model")
+        return getattr(model, what)(phi, theta, material, self.radial)
+
+    def pressure(self, phi, theta, material):
+        """Kinetic + collisional pressure [Pa] (frictional part separate: :meth:`frictional_pressure`)."""
+        return self._call("pressure", "value", phi, theta, material)
+
+    def pressure_dphi(self, phi, theta, material):
+        return self._call("pressure", "d_dphi", phi, theta, material)
+
+    def pressure_dtheta(self, phi, theta, material):
+        return self._call("pressure", "d_dtheta", phi, theta, material)
+
+    def viscosity(self, phi, theta, material):
+        """Shear viscosity [Pa s]."""
+        return self._call("viscosity", "value", phi, theta, material)
+
+    def viscosity_dphi(self, phi, theta, material):
+        return self._call("viscosity", "d_dphi", phi, theta, material)
+
+    def viscosity_dtheta(self, phi, theta, material):
+        return self._call("viscosity", "d_dtheta", phi, theta, material)
+
+    def conductivity(self, phi, theta, material):
+        """Conductivity of Θ [kg m⁻¹ s⁻¹]."""
+        return self._call("conductivity", "value", phi, theta, material)
+
+    def conductivity_dphi(self, phi, theta, material):
+        return self._call("conductivity", "d_dphi", phi, theta, material)
+
+    def conductivity_dtheta(self, phi, theta, material):
+        return self._call("conductivity", "d_dtheta", phi, theta, material)
+
+    def dissipation(self, phi, theta, material):
+        """Collisional dissipation [W m⁻³]."""
+        return self._call("dissipation", "value", phi, theta, material)
+
+    def dissipation_dphi(self, phi, theta, material):
+        return self._call("dissipation", "d_dphi", phi, theta, material)
+
+    def dissipation_dtheta(self, phi, theta, material):
+        return self._call("dissipation", "d_dtheta", phi, theta, material)
+
+    def frictional_pressure(self, phi):
+        return self.frictional.pressure(phi)
+
+    def frictional_viscosity(self, phi, strain_rate):
+        return self.frictional.viscosity(phi, strain_rate)
+
+
+def _spheres(dimension, name):
+    if _dimension(dimension) != 3:
+        raise InputError("dimension", f"3 for the {name} closure (spheres only)", dimension)
+
+
+def _lun(dimension=3, alpha=1.6, radial=None, frictional=None):
+    _spheres(dimension, "lun")
+    return Closure(radial or _r.CarnahanStarling(), _p.LunPressure(), _v.LunViscosity(alpha=alpha),
+                   _k.LunConductivity(), _g.LunDissipation(), frictional or _f.NoFriction(), 3, "lun")
+
+
+def _gidaspow(dimension=3, radial=None, frictional=None):
+    _spheres(dimension, "gidaspow")
+    return Closure(radial or _r.CarnahanStarling(), _p.LunPressure(), _v.GidaspowViscosity(),
+                   _k.GidaspowConductivity(), _g.LunDissipation(), frictional or _f.NoFriction(), 3, "gidaspow")
+
+
+def _syamlal(dimension=3, radial=None, frictional=None):
+    _spheres(dimension, "syamlal")
+    return Closure(radial or _r.CarnahanStarling(), _p.SyamlalRogersOBrienPressure(), _v.SyamlalViscosity(),
+                   _k.SyamlalConductivity(), _g.LunDissipation(), frictional or _f.NoFriction(), 3, "syamlal")
+
+
+def _hrenya_sinclair(dimension=3, length=1.0, radial=None, frictional=None):
+    _spheres(dimension, "hrenya-sinclair")
+    return Closure(radial or _r.CarnahanStarling(), _p.LunPressure(), _v.HrenyaSinclairViscosity(length=length),
+                   _k.HrenyaSinclairConductivity(length=length), _g.LunDissipation(), frictional or _f.NoFriction(), 3,
+                   "hrenya-sinclair")
+
+
+def _garzo_dufty(dimension=3, radial=None, frictional=None):
+    d = _dimension(dimension)
+    default = _r.CarnahanStarling() if d == 3 else _r.Henderson()
+    return Closure(radial or default, GarzoDuftyPressure(d), GarzoDuftyViscosity(d), GarzoDuftyConductivity(d),
+                   GarzoDuftyDissipation(d), frictional or _f.NoFriction(), d, "garzo-dufty")
+
+
+def _extended(dimension=3, alpha=1.6, radial=None, frictional=None):
+    _spheres(dimension, "extended")
+    return Closure(radial or _r.CarnahanStarling(), _p.LunPressure(), _v.LunViscosity(alpha=alpha),
+                   _k.LunConductivity(), JenkinsExtendedDissipation(), frictional or _f.NoFriction(), 3, "extended")
+
+
+def _haff(dimension=3, t=1.0, q=1.0, r=1.0, b=1.0, cell_packing=None, frictional=None):
+    d = _dimension(dimension)
+    return Closure(HaffGap(d, cell_packing), HaffPressure(t, d), HaffViscosity(q, d), HaffConductivity(r, d),
+                   HaffDissipation(b, d), frictional or _f.NoFriction(), d, "haff")
+
+
+_REGISTRY = {
+    "lun": (_lun, "Lun et al. 1984 (MFIX GT_PDE_LUN): Carnahan–Starling g0, α = 1.6"),
+    "gidaspow": (_gidaspow, "Gidaspow 1994 viscosity and conductivity (OpenFOAM), Lun pressure and dissipation"),
+    "syamlal": (_syamlal, "Syamlal–Rogers–O'Brien 1993 pressure, viscosity, conductivity (OpenFOAM), Lun dissipation"),
+    "hrenya-sinclair": (_hrenya_sinclair, "Hrenya & Sinclair 1997 (OpenFOAM), needs length= the macroscopic length L"),
+    "garzo-dufty": (_garzo_dufty, "Garzó & Dufty 1999 with c* (MFIX GT_PDE_GD), dimension 3 (spheres) or 2 (disks)"),
+    "extended": (_extended, "Lun closure with Jenkins' extended-kinetic-theory dissipation (SedFoam)"),
+    "haff": (_haff, "Haff 1983 [4]-[7] in (φ, Θ) via ν = ν_cell(1 + s/d)^-D; constants t, q, r, b"),
+}
+
+
+def available() -> dict:
+    """The registered closures: name -> one-line description."""
+    return {name: text for name, (_, text) in _REGISTRY.items()}
+
+
+def closure(name: str, **options) -> Closure:
+    """The closure registered under ``name`` (see :func:`available`), built with ``options``.
+
+    Examples: ``closure("lun")``, ``closure("lun", alpha=1.0)``,
+    ``closure("garzo-dufty", dimension=2)``, ``closure("hrenya-sinclair", length=0.05)``,
+    ``closure("haff", dimension=2, t=1.2)``, ``closure("gidaspow", radial=SinclairJackson(0.63))``.
+    """
+    if not isinstance(name, str) or name not in _REGISTRY:
+        raise InputError("closure", "one of " + ", ".join(_REGISTRY), name, suggest(str(name), _REGISTRY))
+    build = _REGISTRY[name][0]
+    try:
+        return build(**options)
+    except TypeError as exc:  # an option the closure does not take
+        raise InputError("options", f"keywords accepted by the {name} closure", sorted(options), str(exc)) from None
