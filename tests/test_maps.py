@@ -38,7 +38,7 @@ def test_band_thickness_follows_the_airy_length_not_the_damping_length():
         thick[d] = s.shear_band_thickness
     airy = {d: thick[d] / (r * d**2 / (4 * g)) ** (1 / 3) for d in thick}
     damp = {d: thick[d] / (d * np.sqrt(r / g)) for d in thick}
-    assert abs(airy[1e-6] / airy[1e-5] - 1) < 0.02  # the finite-wall correction falls like delta^(1/3)
+    assert abs(airy[1e-6] / airy[1e-5] - 1) < 0.02  # the corrections fall like delta^(1/3) (wall) and delta^(2/3) (curvature): tests/test_airy_law.py
     assert damp[1e-6] / damp[1e-5] == pytest.approx(10 ** (1 / 3), rel=0.03)
 
 
