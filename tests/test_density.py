@@ -35,6 +35,8 @@ def test_the_mean_of_the_profile_is_the_first_order_law(dimension):
 @pytest.mark.parametrize("dimension", [2, 3])
 def test_free_space_and_mean_solid_fraction_are_inverse(dimension):
     law = DensityLaw(dimension)
+    with pytest.raises(InputError, match="^free_space must be"):
+        law.mean_solid_fraction(True)
     for dh in (1e-6, 0.0103, 0.3, 0.9):
         assert law.free_space(law.mean_solid_fraction(dh)) == pytest.approx(dh, rel=1e-12)
     # disks: nu_cell (1 - 2 Delta H/3); spheres: nu_cell (1 - Delta H)
@@ -76,3 +78,30 @@ def test_every_example_holds_the_same_grains_on_both_sides(name):
     channel, _, problem = dem_setup(Case.load(f"examples/dem/{name}.toml"))
     law = DensityLaw(channel.dimension)
     assert law.mean_solid_fraction(problem.free_space) == pytest.approx(channel.solid_fraction, rel=1e-9)
+
+
+# ---- random and adversarial values at each entry point: a finite answer or the one-line InputError ----
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_ANY = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10, 10), st.booleans(), st.none(),
+                 st.text(max_size=4))
+
+
+@settings(max_examples=300, deadline=None)
+@given(dimension=_ANY, cell=_ANY, x=_ANY)
+def test_the_density_law_answers_every_input(dimension, cell, x):
+    try:
+        law = DensityLaw(dimension, cell)
+    except InputError as exc:
+        assert "\n" not in str(exc) and str(exc).split()[0] in ("dimension", "cell_packing")
+        return
+    assert law.dimension in (2, 3) and 0 < law.cell_packing < 1
+    try:
+        dh = law.free_space(x)
+    except InputError as exc:
+        assert str(exc).startswith("solid_fraction must be in") and "\n" not in str(exc)
+    else:
+        assert not isinstance(x, bool)  # booleans are not numbers here
+        assert math.isfinite(dh) and 0 < dh < 1
+        assert law.mean_solid_fraction(dh) == pytest.approx(float(x), rel=1e-9)

@@ -72,8 +72,17 @@ class DensityLaw:
         return self.cell_packing * (1.0 + np.asarray(gap_over_diameter, dtype=float)) ** (-self.dimension)
 
     def mean_solid_fraction(self, free_space: float) -> float:
-        """The model's mean solid fraction ν̄ = ν_cell (1 − D ΔH/3) at the paper's free space ΔH (first order)."""
-        return self.cell_packing * (1.0 - self.dimension * float(free_space) / 3.0)
+        """The model's mean solid fraction ν̄ = ν_cell (1 − D ΔH/3) at the paper's free space ΔH (first order).
+
+        Raises
+        ------
+        InputError
+            Naming ``free_space``, for a value that is not a number in (0, 1).
+        """
+        x = free_space
+        if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)) or not 0 < x < 1:
+            raise InputError("free_space", "a number in (0, 1)", x)
+        return self.cell_packing * (1.0 - self.dimension * float(x) / 3.0)
 
     def free_space(self, mean_solid_fraction: float) -> float:
         """The paper's ΔH = (3/D)(1 − ν̄/ν_cell) of a mean solid fraction (first order).
@@ -84,8 +93,9 @@ class DensityLaw:
             Naming ``solid_fraction``, when ν̄ is not in (ν_cell (1 − D/3), ν_cell): ΔH
             must be in (0, 1).
         """
-        nu = float(mean_solid_fraction)
-        dh = 3.0 / self.dimension * (1.0 - nu / self.cell_packing)
+        x = mean_solid_fraction
+        number = not isinstance(x, bool) and isinstance(x, (int, float, np.integer, np.floating))
+        dh = 3.0 / self.dimension * (1.0 - float(x) / self.cell_packing) if number else math.nan
         if not (math.isfinite(dh) and 0.0 < dh < 1.0):
             lo = self.cell_packing * (1.0 - self.dimension / 3.0)
             raise InputError("solid_fraction", f"in ({lo:.6g}, {self.cell_packing:.6g}) for the model's free space "
