@@ -233,7 +233,10 @@ def test_deep_plug_against_the_numpy_path_from_the_centre(gamma, delta):
 def test_deep_plug_unequal_walls_against_the_untruncated_formulation(monkeypatch):
     from grainflow.steady import asymmetric
 
-    kw = dict(BASE, gamma=1.0, delta=1e-4, wall_restitution=0.3, wall_restitution_right=0.9, slip_length=0.5)
+    # slip 0.3: the slip heating exceeds the loss at the wall Y = 1 (a wall-heated band there). At 0.5
+    # it exceeds it at both walls, and the untruncated reference (an amplitude ratio of e^(1e4) in its
+    # third unknown) no longer converges; the truncated formulation does
+    kw = dict(BASE, gamma=1.0, delta=1e-4, wall_restitution=0.3, wall_restitution_right=0.9, slip_length=0.3)
     a = solve(**kw, n_points=3)
     assert a.mode.info["truncated"]
     monkeypatch.setattr(asymmetric, "PLUG_MARGIN", 1e300)  # shoot from the zero-stress point through the plug

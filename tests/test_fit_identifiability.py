@@ -75,16 +75,15 @@ def test_separable_sets_are_not_refused():
         assert fit.values[n] == pytest.approx(v, rel=1e-6), n
 
 
-def test_rank_deficient_pair_at_the_optimum_is_refused():
-    """Unequal walls, V alone: the slip lengths enter only through Sigma0, one combination of the two."""
+def test_unequal_slips_from_v_alone():
+    """Unequal walls, V alone: each wall's slip heats the grains next to it (docs/model.md, "Slip heating"), so
+    V determines the two slip lengths separately, not only through Sigma0."""
     true = ChannelProblem(**{**TRUE.to_dict(), "wall_restitution_right": 0.4, "slip_length": 0.5})
     start = ChannelProblem(**{**true.to_dict(), "slip_length": 0.8, "slip_length_right": 0.3})
-    with pytest.raises(InputError) as exc:
-        fit_constants(start, data_of(true, ("thermal_velocity",)), ["slip_length", "slip_length_right"])
-    msg = str(exc.value)
-    assert exc.value.parameter == "fit" and "at the optimum the data do not constrain slip_length*s" in msg
-    assert "slip_length_right*s" in msg and "relative singular value" in msg
-    # with U as well the pair is determined
+    fit = fit_constants(start, data_of(true, ("thermal_velocity",)), ["slip_length", "slip_length_right"])
+    assert fit.values["slip_length"] == pytest.approx(0.5, rel=1e-6)
+    assert fit.values["slip_length_right"] == pytest.approx(0.5, rel=1e-6)
+    # with U as well
     fit = fit_constants(start, data_of(true, ("flow_velocity", "thermal_velocity")), ["slip_length",
                                                                                       "slip_length_right"])
     assert fit.values["slip_length"] == pytest.approx(0.5, rel=1e-6)

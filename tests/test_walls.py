@@ -1,4 +1,4 @@
-"""Unequal walls: Sigma0 from no slip at both walls, checked against the two-sided exact solution."""
+"""Unequal walls: Sigma0 from no slip (or the slip) at both walls, checked against the two-sided exact solution."""
 
 import numpy as np
 import pytest
@@ -74,18 +74,22 @@ def test_no_slip_energy_balance_and_maximum(name):
     u1 = p.slip_coefficient_right * cu * (1 - s0) * sol.wall_thermal_velocity_right
     assert abs(rise - (u1 - u0)) < 1e-11 * scale
     assert sol.flow_velocity[0] == u0 == sol.wall_slip_velocity and sol.flow_velocity[-1] == u1
-    # energy: shear heating = collisional dissipation + the losses of each wall
+    # energy: shear heating + slip heating = collisional dissipation + the losses of each wall
     heat = quad(lambda y: cu * (s0 - y) ** 2 * ev(y)["thermal_velocity"][0], 0, 1, points=brk, limit=4000, epsrel=1e-13)[0]
     diss = quad(lambda y: p.gamma * sol.pressure / (p.t * p.delta) * ev(y)["thermal_velocity"][0], 0, 1, points=brk,
                 limit=4000, epsrel=1e-13)[0]
     walls = p.r * p.delta * sol.pressure / p.t * (p.wall_robin * sol.wall_thermal_velocity
                                                   + p.wall_robin_right * sol.wall_thermal_velocity_right)
-    assert abs((diss + walls) / heat - 1) < 1e-10
+    slip_heat = s0 * u0 + (1 - s0) * u1
+    assert abs((diss + walls) / (heat + slip_heat) - 1) < 1e-10
     assert sol.shear_heating == pytest.approx(heat, rel=1e-10)
+    assert sol.wall_slip_work == pytest.approx(slip_heat, rel=1e-13, abs=0)
     # gravity's work (the discharge) = shear heating + the wall stresses' work against the slip
+    # = collisional dissipation + wall losses (the slip work heats the grains)
     discharge = quad(lambda y: ev(y)["flow_velocity"][0], 0, 1, points=brk, limit=4000, epsrel=1e-13)[0]
     assert sol.mean_flow_velocity == pytest.approx(discharge, rel=1e-10)
-    assert discharge == pytest.approx(heat + s0 * u0 + (1 - s0) * u1, rel=1e-10)
+    assert discharge == pytest.approx(heat + slip_heat, rel=1e-10)
+    assert discharge == pytest.approx(diss + walls, rel=1e-10)
     # the velocity maximum sits at the zero-stress position
     y = np.linspace(max(0, s0 - 0.05), min(1, s0 + 0.05), 2001)
     assert abs(y[np.argmax(ev(y)["flow_velocity"])] - s0) < 1e-4
@@ -131,13 +135,19 @@ def test_right_wall_validation():
 def test_no_slip_is_the_limit_of_small_slip():
     base = dict(gamma=0.1, delta=0.01, free_space=0.1, wall_restitution=0.5)
     ref = grainflow.solve(**base, n_points=21)
-    # equal walls: the profile moves up by the slip velocity U_s = c cu V0 / 2, linear in c
-    for c in (1e-3, 1e-6):
+    # equal walls: the profile moves up by the slip velocity U_s = c cu V0 / 2, and the slip heating
+    # (linear in c) raises P0; both converge linearly to no slip
+    diffs = []
+    for c in (1e-2, 1e-3, 1e-4):
         s = grainflow.solve(**base, slip_length=c, n_points=21)
         us = c * base["delta"] * p_cu(s) * 0.5 * s.wall_thermal_velocity
         assert s.wall_slip_velocity == pytest.approx(us, rel=1e-14)
-        np.testing.assert_allclose(s.flow_velocity - us, ref.flow_velocity, rtol=0, atol=1e-13 * ref.max_flow_velocity)
-        assert s.pressure == ref.pressure
+        assert s.pressure > ref.pressure
+        diffs.append((s.pressure / ref.pressure - 1,
+                      np.max(np.abs(s.flow_velocity - us - ref.flow_velocity)) / ref.max_flow_velocity))
+    diffs = np.array(diffs)
+    assert np.all(diffs[2] < 1e-4)
+    np.testing.assert_allclose(diffs[:-1] / diffs[1:], 10, rtol=0.05)
     # unequal walls: slip at one wall, and its limit c -> 0 (linear convergence to no slip)
     kw = dict(base, wall_restitution_right=0.8)
     r0 = grainflow.solve(**kw, n_points=21)

@@ -123,7 +123,8 @@ class ChannelProblem:
         V = \pm\frac{2r\delta}{a(1-e_w^2)}\,V' \ \text{at}\ Y = 0, 1,
 
     with :math:`\Sigma_0 = 1/2`, normalised by [16]
-    :math:`P_0 = (3t/\Delta H)\int_0^1 V^2\,dY`.
+    :math:`P_0 = (3t/\Delta H)\int_0^1 V^2\,dY`. With wall slip the wall condition gains
+    the slip heating, :math:`V' = \pm(\kappa_w - c\Sigma_w^2\mu)V` (docs/model.md, "Slip heating").
 
     Parameters
     ----------
@@ -144,9 +145,10 @@ class ChannelProblem:
     slip_length : float
         Partial slip of Hui, Haff, Ungar & Jackson (1984), u = c du/dy at the wall
         (y into the flow), as the slip length c/d in grain diameters (0: no slip; see
-        :func:`grainflow.model.slip_length_from_diffuse_fraction`). It changes only
-        the flow velocity (and, for unequal walls, Σ0). In [0, 1e6], or inf for a
-        frictionless wall (transient solver only).
+        :func:`grainflow.model.slip_length_from_diffuse_fraction`). The slip velocity
+        shifts the flow velocity (for unequal walls it also moves Σ0), and the work of
+        the wall stress against it heats the grains at the wall (slip heating), which
+        raises V and P0. In [0, 1e6], or inf for a frictionless wall (transient solver only).
     wall_restitution_right, a_right, slip_length_right : float, optional
         The wall at Y = 1, when it differs (Σ0 is then fixed by the velocity
         conditions at both walls; docs/model.md, "Unequal walls and wall slip").
@@ -244,6 +246,16 @@ class ChannelProblem:
     def slip_coefficient_right(self) -> float:
         """Slip coefficient of the wall at Y = 1 in units of h: U = -c dU/dY there."""
         return self.slip_right * self.delta
+
+    @property
+    def slip_heating(self) -> float:
+        r"""λ = c Σ0² = c/4 of the wall condition with slip heating (equal walls).
+
+        The slip heating enters [14] as :math:`\phi' + (\kappa_w - \lambda\mu)\phi = 0` at the
+        wall, μ the eigenvalue (docs/model.md, "Slip heating"); 0 without slip. For unequal
+        walls λ depends on Σ0: c0 Σ0² at Y = 0 and c1 (1 − Σ0)² at Y = 1.
+        """
+        return 0.25 * self.slip_coefficient
 
     @property
     def damping_length(self) -> float:

@@ -15,16 +15,20 @@ Integrals use the quintic Hermite interpolant of φ built from φ, φ' and
 integrator; they are computed by the compiled
 :func:`grainflow.steady.fast.derived_scalars`, the same routine the sweeps use.
 
-The mean flow velocity (dimensionless discharge per unit width) equals the
-shear heating: :math:`\int_0^1 U\,dY = \int_0^1\Sigma\,U'\,dY`. The energy budget
+The mean flow velocity (dimensionless discharge per unit width, the work of gravity)
+equals the shear heating plus the wall stresses' work against the slip:
+:math:`\int_0^1 U\,dY = \int_0^1\Sigma\,U'\,dY + \Sigma_0 U(0) + (1 - \Sigma_0)U(1)`. The slip
+work heats the grains at the walls (slip heating), so the energy budget is
 
 .. math::
 
     \underbrace{\int_0^1 \frac{t}{q\delta P_0}\Sigma^2 V\,dY}_{\text{shear heating}}
+    + \underbrace{\Sigma_0 U(0) + (1 - \Sigma_0) U(1)}_{\text{slip heating}}
     = \underbrace{\int_0^1 \frac{\gamma P_0}{t\delta}V\,dY}_{\text{collisional dissipation}}
-    + \underbrace{2\,\frac{r\delta P_0}{t}\,\kappa_w V_0}_{\text{wall losses}}
+    + \underbrace{\frac{r\delta P_0}{t}\,(\kappa_0 V_0 + \kappa_1 V_1)}_{\text{wall losses}}
 
-(units of :math:`\rho (gh)^{3/2}` per unit wall area) is reported with every solution.
+(units of :math:`\rho (gh)^{3/2}` per unit wall area; every term is reported with every
+solution), and the discharge equals dissipation plus wall losses.
 """
 
 from __future__ import annotations
@@ -78,7 +82,7 @@ SCALARS = {
     "max_flow_velocity": ("largest U (at the zero-stress position; the centreline value when the walls are equal)", "1"),
     "wall_slip_velocity": ("U at the wall Y = 0 (0 without slip)", "1"),
     "wall_slip_velocity_right": ("U at the wall Y = 1 (0 without slip)", "1"),
-    "wall_slip_work": ("work of the wall stress against the slip, Sigma0 U(0) + (1 - Sigma0) U(1), units rho (g h)^(3/2)", "1"),
+    "wall_slip_work": ("work of the wall stress against the slip, Sigma0 U(0) + (1 - Sigma0) U(1): the slip heating of the grains at the walls, units rho (g h)^(3/2)", "1"),
 }
 if tuple(SCALARS) != fast.SCALAR_ORDER:  # the compiled routine returns them in this order
     raise ImportError("grainflow.SCALARS and grainflow.steady.fast.SCALAR_ORDER disagree")
@@ -321,8 +325,8 @@ def solve_steady(problem: ChannelProblem, *, method: str = DEFAULT_METHOD, n_poi
         if method != "fast":
             raise InputError("method", "fast when the walls differ", method)
         return _build_two_walls(problem, y, plug_threshold, options.get("steps_per_phase", fast.STEPS_PER_PHASE))
-    mode = METHODS[method](problem.beta, problem.wall_robin, extra_xi=None if method == "fast" else np.abs(0.5 - y),
-                           **options)
+    mode = METHODS[method](problem.beta, problem.wall_robin, slip_heating=problem.slip_heating,
+                           extra_xi=None if method == "fast" else np.abs(0.5 - y), **options)
     if not mode.success:
         raise SolverError(f"method {method!r}: {mode.message}")
     return _build(problem, mode, y, plug_threshold)
@@ -393,7 +397,8 @@ def _two_wall_error(beta, k0, k1, c0, c1, steps_per_phase, res) -> float:
     start = (res["eigenvalue"], res["sigma0"], res["slope"])
     for spp, st in ((steps_per_phase / 2, start), (1.5 * steps_per_phase, start)):
         try:
-            other = solve_two_walls(beta, k0, k1, slip0=c0, slip1=c1, steps_per_phase=spp, start=st)
+            other = solve_two_walls(beta, k0, k1, slip0=c0, slip1=c1, steps_per_phase=spp, start=st,
+                                    match=res.get("match", 0.0))
         except SolverError:
             continue
         # the half-step mesh bounds the error (sixth order: ~60x conservative); a finer one only estimates it
@@ -469,7 +474,7 @@ def _build_two_walls(problem: ChannelProblem, y, plug_threshold, steps_per_phase
         dphi=np.concatenate((-d1[::-1], d0[1:])), method="fast", success=True,
         message="principal mode with unequal walls (no zero on either side)", n_shots=0,
         info={"sigma0": sigma0, "slope": res["slope"], "residual": res["residual"],
-              "n_continuation": res["n_continuation"], "truncated": res["truncated"]})
+              "n_continuation": res["n_continuation"], "truncated": res["truncated"], "match": res["match"]})
     interval = (sigma0 - xp0, sigma0 + xp1)
     sol = ChannelSolution(problem=problem, mode=mode, y=y, thermal_velocity=v, flow_velocity=u, gap=gap,
                           gap_over_diameter=gap / dlt, scalars=scalars,

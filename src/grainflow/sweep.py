@@ -207,9 +207,10 @@ class SweepSpec:
 def compute_chunk(spec_json: str, k: int, parallel: bool = True):
     """Scalars and status of the points of chunk ``k`` (a task; picklable arguments only).
 
-    Points with equal walls go through the compiled batch kernel (slip added as in
-    :func:`grainflow.solution.solve_steady`: it shifts U by c U'(0)); points with unequal
-    walls through :func:`grainflow.solution.solve_steady`, one by one.
+    Points with equal walls go through the compiled batch kernel (with the slip heating of
+    their slip length, and the slip velocity added as in :func:`grainflow.solution.solve_steady`:
+    it shifts U by c U'(0)); points with unequal walls through
+    :func:`grainflow.solution.solve_steady`, one by one.
     """
     spec = _spec_from_json(spec_json)
     rows = spec.chunk_params(k)
@@ -221,7 +222,8 @@ def compute_chunk(spec_json: str, k: int, parallel: bool = True):
              & (col["slip_length_right"] == col["slip_length"]))
     batch = (status == 0) & equal
     if batch.any():
-        v, s = fast.solve_batch(rows[batch][:, :len(fast.PARAM_ORDER)], steps_per_phase=spec.steps_per_phase,
+        kernel_rows = np.column_stack((rows[batch][:, :len(fast.PARAM_ORDER)], col["slip_length"][batch]))
+        v, s = fast.solve_batch(kernel_rows, steps_per_phase=spec.steps_per_phase,
                                 plug_threshold=spec.plug_threshold, parallel=parallel)
         _add_slip(v, col["slip_length"][batch], col["t"][batch], col["q"][batch])
         values[batch] = v

@@ -15,7 +15,8 @@ summed here at adaptive precision (the precision is raised until the
 cancellation between terms, measured, leaves the wanted digits). Its
 derivatives in μ and β follow from the differentiated recurrence, which gives
 
-* Newton's method for the eigenvalue condition :math:`\phi'(1/2) + \kappa_w\phi(1/2) = 0`;
+* Newton's method for the eigenvalue condition :math:`\phi'(1/2) + (\kappa_w - \lambda\mu)\phi(1/2) = 0`
+  (λ = c/4 the slip heating, 0 without slip);
 * the normalisation integral exactly, from the identity
   :math:`\phi^2 = (\phi\,\partial_\beta\phi' - \partial_\beta\phi\,\phi')'`
   (differentiate the ODE in β), so
@@ -131,13 +132,15 @@ def principal_eigenvalue(problem: ChannelProblem, mu_guess: float, digits: int =
     -------
     (mu, dps) : (mpf, int)
     """
-    beta, kw = problem.beta, problem.wall_robin
+    beta, kw, lam = problem.beta, problem.wall_robin, problem.slip_heating
     mu = mp.mpf(mu_guess)
     for _ in range(50):
         out, dps = _adaptive(beta, mu, [0.5], digits + 10)
         with mp.workdps(dps):
-            g = out["dv"][0] + kw * out["v"][0]
-            dg = out["dvm"][0] + kw * out["vm"][0]
+            # the wall condition with slip heating: phi' + (kappa_w - lam mu) phi = 0
+            k_eff = kw - mp.mpf(lam) * mu
+            g = out["dv"][0] + k_eff * out["v"][0]
+            dg = out["dvm"][0] + k_eff * out["vm"][0] - mp.mpf(lam) * out["v"][0]
             step = g / dg
             mu = mu - step
             if abs(step) < abs(mu) * mp.mpf(10) ** (-digits - 3):
@@ -169,7 +172,8 @@ def exact_solution(problem: ChannelProblem, y, mu_guess: float, digits: int = 20
         amp = mp.sqrt(pressure * mp.mpf(problem.free_space) / (6 * t * norm))
         f_wall = out["f"][iw]
         c_u = t / (q * dlt * pressure)
-        by_xi = {x: (amp * out["v"][i], c_u * amp * (f_wall - out["f"][i])) for i, x in enumerate(keys)}
+        u_slip = mp.mpf(problem.slip_coefficient) * c_u * amp * out["v"][iw] / 2  # U(0) = c U'(0), Sigma0 = 1/2
+        by_xi = {x: (amp * out["v"][i], u_slip + c_u * amp * (f_wall - out["f"][i])) for i, x in enumerate(keys)}
         vals = [by_xi[abs(0.5 - float(v))] for v in y]
     return ExactSolution(
         problem=problem,
@@ -271,7 +275,8 @@ def _square_integral(a, b, s, x):
 def two_wall_solution(problem: ChannelProblem, y, start, dps=60):
     r"""Exact solution for unequal walls: :math:`\phi = \phi_e + s\,\phi_o` from the even and odd series.
 
-    Solves the wall conditions at ξ = Σ0 and ξ = Σ0 − 1 and the velocity condition
+    Solves the wall conditions at ξ = Σ0 and ξ = Σ0 − 1 (with slip heating, κ_i − c_i X_i² μ in
+    place of κ_i, X0 = Σ0, X1 = 1 − Σ0) and the velocity condition
     (no slip: :math:`\int\xi\phi = 0`; with slip the walls' terms are added) for (μ, Σ0, s) with mpmath's multidimensional Newton
     method, from ``start`` = (μ, Σ0, s) of a double-precision solver, at ``dps``
     digits (the series loses about log10 of its largest term to cancellation; choose
@@ -293,7 +298,9 @@ def two_wall_solution(problem: ChannelProblem, y, start, dps=60):
             p_l, d_l, f_l = _two_sided_values(a, b, s, sig - 1)
             # velocity: U(0) = c0 U'(0), U(1) = -c1 U'(1) with U' = cu (Sigma0 - Y) V
             w_r, w_l = c0 * sig * p_r, c1 * (1 - sig) * p_l
-            return [(d_r + k0 * p_r) / mp.sqrt(p_r**2 + d_r**2), (d_l - k1 * p_l) / mp.sqrt(p_l**2 + d_l**2),
+            # the energy conditions with slip heating: kappa - c X^2 mu at each wall
+            e0, e1 = k0 - c0 * sig**2 * mu, k1 - c1 * (1 - sig) ** 2 * mu
+            return [(d_r + e0 * p_r) / mp.sqrt(p_r**2 + d_r**2), (d_l - e1 * p_l) / mp.sqrt(p_l**2 + d_l**2),
                     (f_r - f_l + w_r - w_l) / (abs(f_r) + abs(f_l) + abs(w_r) + abs(w_l))]
 
         mu, sig, s = mp.findroot(equations, [mp.mpf(v) for v in start], tol=mp.mpf(10) ** (-(dps - 10)))

@@ -139,6 +139,19 @@ def _density(x, mu, beta):
 
 
 @njit(cache=True, inline="always")
+def _density_near(x, mu, beta, x_full):
+    """:func:`_density` with the full WKB rate also in the plug beyond ``x_full`` (> 1/2: nowhere).
+
+    With slip heating the wall can be a heat source, and the mode then lives in a layer
+    next to the wall where c = beta - mu xi^2 > 0 (no turning point before the wall): there
+    it needs the resolution of a band, not the twentieth of the plug.
+    """
+    c = beta - mu * x * x
+    f = 0.05 if (c > 0.0 and x < x_full) else 1.0
+    return f * math.sqrt(abs(c)) + (2.0 * mu * abs(x)) ** (1.0 / 3.0) + 16.0  # x < 0: past the zero-stress point
+
+
+@njit(cache=True, inline="always")
 def _xi2phi2(x, v, w):
     """f = xi^2 phi^2 and f' at a node."""
     return x * x * v * v, 2.0 * x * v * (v + x * w)
@@ -183,20 +196,32 @@ PLUG_MARGIN = 50.0
 
 
 @njit(cache=True)
-def _plug_phase_left(x, mu, beta):
-    r"""WKB phase :math:`\int_x^{\xi_t}\sqrt{\beta - \mu s^2}\,ds` from x to the turning point (0 past it).
+def _phase_to(x, x_end, mu, beta):
+    r"""WKB phase :math:`\int_x^{\min(\xi_t, x_e)}\sqrt{\beta - \mu s^2}\,ds` from x to the turning
+    point, or to the wall :math:`x_e` if that comes first (0 past it).
 
-    With :math:`u = x/\xi_t`, :math:`\xi_t = \sqrt{\beta/\mu}` it is
-    :math:`\tfrac12\sqrt\mu\,\xi_t^2\,(\arccos u - u\sqrt{1 - u^2})`.
+    With :math:`u = x/\xi_t`, :math:`\xi_t = \sqrt{\beta/\mu}` the phase to the turning point is
+    :math:`\tfrac12\sqrt\mu\,\xi_t^2\,(\arccos u - u\sqrt{1 - u^2})`. A turning point beyond the wall
+    (μ < β/x_e², possible only with slip heating) leaves the plug reaching the wall.
     """
     if beta <= 0.0 or mu <= 0.0:
         return 0.0
     xt2 = beta / mu
     xt = math.sqrt(xt2)
-    if x >= xt:
+    if x >= min(xt, x_end):
         return 0.0
     u = x / xt
-    return 0.5 * math.sqrt(mu) * xt2 * (math.acos(u) - u * math.sqrt(max(1.0 - u * u, 0.0)))
+    left = 0.5 * math.sqrt(mu) * xt2 * (math.acos(u) - u * math.sqrt(max(1.0 - u * u, 0.0)))
+    if xt > x_end:
+        u = x_end / xt
+        left -= 0.5 * math.sqrt(mu) * xt2 * (math.acos(u) - u * math.sqrt(max(1.0 - u * u, 0.0)))
+    return left
+
+
+@njit(cache=True)
+def _plug_phase_left(x, mu, beta):
+    """WKB phase from x to the turning point, or to the wall at 1/2 if that comes first (:func:`_phase_to`)."""
+    return _phase_to(x, 0.5, mu, beta)
 
 
 @njit(cache=True)
@@ -223,9 +248,32 @@ def _plug_keep_point(mu, beta):
     """The point of a plug with PLUG_KEEP of WKB phase left to the turning point (by bisection:
     the phase left falls from its centre value at 0 to 0 at the turning point sqrt(beta/mu))."""
     lo, hi = 0.0, math.sqrt(beta / mu)
+    if hi > 0.5:  # the plug reaches the wall (slip heating)
+        hi = 0.5
     for _ in range(80):
         m = 0.5 * (lo + hi)
         if _plug_phase_left(m, mu, beta) > PLUG_KEEP:
+            lo = m
+        else:
+            hi = m
+    return lo
+
+
+#: Slip heating: the mesh has the full density within this much WKB phase of the end of the plug
+#: (the turning point, or the wall), where a mode heated by the wall lives (e^-120 of it beyond)
+FULL_PHASE = 60.0
+
+
+@njit(cache=True)
+def _full_point(mu, beta, x_end):
+    """Where the mesh of :func:`_density_near` starts its full density: FULL_PHASE of phase before the
+    end of the plug (0 if the whole plug holds less)."""
+    if _phase_to(0.0, x_end, mu, beta) <= FULL_PHASE:
+        return 0.0
+    lo, hi = 0.0, min(math.sqrt(beta / mu), x_end)
+    for _ in range(80):
+        m = 0.5 * (lo + hi)
+        if _phase_to(m, x_end, mu, beta) > FULL_PHASE:
             lo = m
         else:
             hi = m
@@ -270,6 +318,33 @@ def _build_mesh(mu, beta, spp):
     h = 1.0 / (spp * _density(x0, mu, beta))
     while x < 0.5:
         h = 1.0 / (spp * _density(min(x + 0.5 * h, 0.5), mu, beta))
+        if x + h > 0.5 - 1e-3 * h:
+            h = 0.5 - x
+        if n >= xs.size:
+            grown = np.empty(2 * xs.size)
+            grown[:n] = xs[:n]
+            xs = grown
+        x = x + h
+        xs[n] = x
+        n += 1
+    xs[n - 1] = 0.5
+    return xs[:n], True
+
+
+@njit(cache=True)
+def _build_mesh_near(mu, beta, spp, x_full):
+    """:func:`_build_mesh` with the density of :func:`_density_near` (slip heating: the full density beyond
+    ``x_full``, where a wall-heated mode may live)."""
+    x0 = _plug_start(mu, beta)
+    cap = 64 + int(spp * (4.0 * PLUG_KEEP * 0.05 + (0.5 - x0) * (math.sqrt(max(0.25 * mu - beta, 0.0))
+                                                                  + (mu + 1.0) ** (1.0 / 3.0) + 16.0)))
+    xs = np.empty(cap)
+    xs[0] = x0
+    n = 1
+    x = x0
+    h = 1.0 / (spp * _density_near(x0, mu, beta, x_full))
+    while x < 0.5:
+        h = 1.0 / (spp * _density_near(min(x + 0.5 * h, 0.5), mu, beta, x_full))
         if x + h > 0.5 - 1e-3 * h:
             h = 0.5 - x
         if n >= xs.size:
@@ -472,6 +547,69 @@ def _initial_guess(beta, kappa, lo):
     return guess
 
 
+@njit(cache=True)
+def _slip_bound(beta, kappa, lam):
+    r"""ν with :math:`4\nu < \mu_1` when the wall condition is :math:`\phi' + (\kappa_w - \lambda\mu)\phi = 0` (slip heating).
+
+    The slip heating puts the point mass λ at the wall into the weight of the Rayleigh
+    quotient, :math:`\mu_1 = \min(\int\phi'^2 + \beta\int\phi^2 + \kappa_w\phi_w^2)/(\int\xi^2\phi^2 + \lambda\phi_w^2)`,
+    and :math:`\xi^2 < 1/4` gives :math:`\mu_1 > 4\nu` with ν the principal eigenvalue of
+    :math:`-\phi'' + \beta\phi = \nu\phi`, :math:`\phi'(1/2) + (\kappa_w - 4\lambda\nu)\phi(1/2) = 0`:
+    φ = cos(ωξ), ν = β + ω², or φ = cosh(ϖξ), ν = β − ϖ², where
+    :math:`s(\nu) = -\phi'/\phi\,(1/2)` (ω tan(ω/2), or −ϖ tanh(ϖ/2)) meets κ_w − 4λν.
+    ``s(ν) + 4λν − κ_w`` increases from below 0 at ν = 0 to +∞ at β + π²: bisection, in ν below β (no
+    cancellation in β − ϖ² for thin layers) and in ω above. For λ = 0 it is β + ω² of :func:`_robin_frequency`.
+    """
+    if 4.0 * lam * beta - kappa >= 0.0:  # s(beta) = 0: the root is at or below beta, phi = cosh
+        lo, hi = 0.0, beta
+        for _ in range(200):
+            m = 0.5 * (lo + hi)
+            om = math.sqrt(beta - m)
+            if -om * math.tanh(0.5 * om) + 4.0 * lam * m - kappa > 0.0:
+                hi = m
+            else:
+                lo = m
+            if hi - lo <= 1e-14 * hi:
+                break
+        return lo  # a bound only (checked by a shot, as the Rayleigh bound of no slip)
+    # phi = cos(omega xi), nu = beta + omega^2: omega sin(omega/2) - (kappa - 4 lam nu) cos(omega/2) has the
+    # sign of s + 4 lam nu - kappa on [0, pi], without the pole of tan
+    lo, hi = 0.0, _PI
+    for _ in range(200):
+        m = 0.5 * (lo + hi)
+        if m * math.sin(0.5 * m) - (kappa - 4.0 * lam * (beta + m * m)) * math.cos(0.5 * m) > 0.0:
+            hi = m
+        else:
+            lo = m
+        if hi - lo <= 1e-14 * hi:
+            break
+    return beta + lo * lo
+
+
+@njit(cache=True, inline="always")
+def _wall_target(mu, kappa, lam, kp):
+    """Target Prüfer angle pi/2 + atan(kappa_eff/kp) of the wall condition and its mu-derivative.
+
+    With slip heating the wall coefficient is kappa_eff = kappa - lam mu (lam = c Sigma0^2, the slip
+    length times the squared wall stress), so the target falls as mu rises: F = theta - target stays
+    strictly increasing, with one root on the principal branch.
+    """
+    if lam == 0.0:
+        return 0.5 * _PI + math.atan(kappa / kp), 0.0
+    x = (kappa - lam * mu) / kp
+    return 0.5 * _PI + math.atan(x), -(lam / kp) / (1.0 + x * x)
+
+
+@njit(cache=True, inline="always")
+def _mode_scale(mu, beta, lam):
+    """The scale of mu on which the mode changes, for the relative tolerances: mu - 4 beta (no slip:
+    mu > 4 beta, and in a thin band mu - 4 beta << mu). With slip heating mu may fall below 4 beta
+    (a wall-heated layer): then the smaller of mu and |mu - 4 beta|, at least the Airy scale (4 beta)^(2/3)."""
+    if lam == 0.0:
+        return mu - 4.0 * beta
+    return min(mu, max(abs(mu - 4.0 * beta), (4.0 * beta) ** (2.0 / 3.0)))
+
+
 COARSE_STEPS_PER_PHASE = 1.0
 
 
@@ -566,6 +704,157 @@ def _eigen(beta, kappa, spp, rtol, want_mode):
         shots += 1
         step = -(f - target) / df
         if abs(step) <= rtol * (mu - 4.0 * beta) or (abs(step) > 0.5 * prev and abs(step) <= 1e-10 * mu):
+            status = 0  # converged, or the step is round-off in theta: keep the stored solution at mu
+            break
+        mu += step
+        prev = abs(step)
+    if status == 0 and zeros != 0:
+        status = 3  # phi vanishes somewhere: not the principal mode
+    if not want_mode:  # P0 alone: the same root as the full solve, without the stored mode
+        return mu, none, none, none, math.nan, shots, status
+    lmax = logs.max()
+    for i in range(n):
+        sc = math.exp(logs[i] - lmax)
+        phi[i] *= sc
+        dphi[i] *= sc
+    pmax = phi.max()
+    phi /= pmax
+    dphi /= pmax
+    # error estimate: one Newton step on every other node (twice the step: sixth order makes it ~60x conservative)
+    half = np.empty((n + 2) // 2)
+    for i in range(half.size):
+        half[i] = xs[min(2 * i, n - 1)]
+    half[-1] = 0.5
+    fc, z = _shot_angle(half, mu, beta, kp, False, none, none, none)
+    shots += 1
+    err = abs((fc - target) / df) / mu
+    if not (math.isfinite(mu) and math.isfinite(err)):
+        status = 4
+    if xs[0] > 0.0:
+        # a deep plug: the mode between the centre and the first node is below 1e-326 of its
+        # maximum, zero in double precision; a node at the centre says so to every consumer
+        xs = np.concatenate((np.zeros(1), xs))
+        phi = np.concatenate((np.zeros(1), phi))
+        dphi = np.concatenate((np.zeros(1), dphi))
+    return mu, xs, phi, dphi, err, shots, status
+
+
+
+@njit(cache=True)
+def _eigen_slip(beta, kappa, spp, rtol, want_mode, lam):
+    """:func:`_eigen` with slip heating ``lam`` > 0: the wall condition phi' + (kappa - lam mu) phi = 0 (see
+    :func:`_wall_target`). The same iteration on F(mu) = theta(1/2; mu) - target(mu), with the lower bound of
+    :func:`_slip_bound`, tolerances relative to :func:`_mode_scale`, a bisection in log mu while the bracket
+    spans decades, and the mesh of :func:`_build_mesh_near`. (:func:`_eigen` is kept apart, operation for
+    operation the solver without slip, so that no-slip walls pay nothing for it.)
+    """
+    slip = lam > 0.0
+    # with slip heating the mode sees about kappa/(1 + 24 lam) at the wall while it is spread over
+    # the channel (phi ~ 1); in a thin band the scale is the Airy one either way
+    kp = prufer_scale(beta, kappa / (1.0 + 24.0 * lam) if slip else kappa)
+    target, dtarget = _wall_target(0.0, kappa, 0.0, kp)  # phi' + kappa phi = 0 at the wall
+    spc = COARSE_STEPS_PER_PHASE
+    none = np.empty(0)
+    lo = 4.0 * (beta + _robin_frequency(kappa) ** 2)
+    mu = _initial_guess(beta, kappa, lo)  # with slip: the guess without it, above the root
+    if slip:
+        lo = 4.0 * _slip_bound(beta, kappa, lam)
+    hi = math.inf
+    shots = 0
+    x_full = _full_point(mu, beta, 0.5) if slip else 1.0
+    mesh_mu = mu
+    xs, ok = _build_mesh_near(mu, beta, spc, x_full)
+    status = 2
+    f_prev = math.inf
+    r_prev = math.inf
+    newton_prev = False
+    for it in range(160):  # phase 1: safeguarded Newton on the coarse mesh
+        if abs(mu - lo) <= 1e-7 * _mode_scale(mu, beta, lam) and it > 0:
+            # converging onto the Rayleigh bound: it is strict for the ODE, so confirm it for the
+            # discrete problem and lower it if needed (never seen; kept for the guarantee)
+            f, df, z = _shot_mesh(xs, lo, beta, kp, False, none, none, none)
+            shots += 1
+            if slip:
+                target, dtarget = _wall_target(lo, kappa, lam, kp)
+            if f - target >= 0.0:
+                hi = lo
+                lo *= 0.5
+                mu = 0.5 * (lo + hi)
+        # the mesh follows mu (and a start inside a deep plug must stay in the plug); the bracket may shift by ~1e-7
+        if abs(mu - mesh_mu) > 0.25 * _mode_scale(mesh_mu, beta, lam) or not _start_valid(xs[0], mu, beta):
+            if slip:
+                x_full = _full_point(mu, beta, 0.5)
+            xs, ok = _build_mesh_near(mu, beta, spc, x_full)
+            mesh_mu = mu
+            lo *= 1.0 - 1e-6
+            hi *= 1.0 + 1e-6
+        f, df, z = _shot_mesh(xs, mu, beta, kp, False, none, none, none)
+        shots += 1
+        if slip:
+            target, dtarget = _wall_target(mu, kappa, lam, kp)
+            df -= dtarget
+        f -= target
+        if f < 0.0:
+            lo = mu
+        else:
+            hi = mu
+        mn = mu - f / df
+        newton = True
+        slow = abs(f) > 0.9 * f_prev
+        if not (lo < mn < hi) or not math.isfinite(mn) or (slow and math.isfinite(hi)):
+            if not slip:
+                mn = 0.5 * (lo + hi) if math.isfinite(hi) else max(4.0 * beta + 2.0 * (mu - 4.0 * beta),
+                                                                   mn if math.isfinite(mn) else 0.0)
+            elif math.isfinite(hi):  # a bracket that may span decades (a wall-heated layer): bisect in log mu
+                mn = math.sqrt(lo * hi) if (lo > 0.0 and hi > 4.0 * lo) else 0.5 * (lo + hi)
+            else:
+                mn = max(mu + _mode_scale(mu, beta, lam), mn if math.isfinite(mn) else 0.0)
+            newton = False
+        f_prev = abs(f)
+        # relative to mu - 4 beta (> 0: mu > 4(beta + omega^2)), the scale on which the mode changes:
+        # in a thin band mu = 4 beta (1 + O(beta^(-1/3))), and 1e-7 of mu would be far from converged
+        r = abs(mn - mu) / _mode_scale(mu, beta, lam)
+        # done if the step is tiny, or if two Newton steps in a row converge quadratically and
+        # K = r_k / r_{k-1}^2 predicts an error below 1e-7 after this one: the fine mesh's own root
+        # is ~1e-7 away anyway, and its Newton step leaves K (2e-7)^2 ~ 1e-12
+        done = r <= 1e-7 or (newton and newton_prev and r < 0.1 * r_prev and (r / (r_prev * r_prev)) * r * r <= 1e-7)
+        r_prev = r
+        newton_prev = newton
+        mu = mn
+        if done:
+            status = 0
+            break
+    if status != 0:
+        return mu, none, none, none, math.nan, shots, status
+    # the fine mesh: the coarse one (rebuilt if mu moved by more than 5 %), each step split in m
+    m = max(1, int(round(spp / spc)))
+    if abs(mu - mesh_mu) > 0.05 * _mode_scale(mesh_mu, beta, lam) or not _start_valid(xs[0], mu, beta):
+        if slip:
+            x_full = _full_point(mu, beta, 0.5)
+        xs, ok = _build_mesh_near(mu, beta, spc, x_full)
+        if not ok:
+            return mu, none, none, none, math.nan, shots, 4
+    xs = _refine_mesh(xs, m)
+    n = xs.size
+    phi = np.empty(n if want_mode else 0)
+    dphi = np.empty(n if want_mode else 0)
+    logs = np.empty(n if want_mode else 0)
+    status = 2
+    prev = math.inf
+    zeros = 0
+    df = 1.0
+    for it in range(8):  # phase 2: fine mesh, Newton to round-off; each shot stores its solution
+        if it == 0:  # the derivative must come from the fine mesh (coarse quadrature is ~1e-3 off)
+            f, df, zeros = _shot_mesh(xs, mu, beta, kp, want_mode, phi, dphi, logs)
+            if slip:
+                df -= _wall_target(mu, kappa, lam, kp)[1]
+        else:
+            f, zeros = _shot_angle(xs, mu, beta, kp, want_mode, phi, dphi, logs)
+        shots += 1
+        if slip:
+            target = _wall_target(mu, kappa, lam, kp)[0]
+        step = -(f - target) / df
+        if abs(step) <= rtol * _mode_scale(mu, beta, lam) or (abs(step) > 0.5 * prev and abs(step) <= 1e-10 * mu):
             status = 0  # converged, or the step is round-off in theta: keep the stored solution at mu
             break
         mu += step
@@ -911,13 +1200,17 @@ def channel_profiles(xs, phi, dphi, g, mu, beta, y, amp, cu, t, delta, p_wall):
 
 # ---------------------------------------------------------------------------------------------
 # Python entry points
-def solve(beta, kappa_w, *, steps_per_phase=STEPS_PER_PHASE, extra_xi=None, rtol=1e-12):
+def solve(beta, kappa_w, *, slip_heating=0.0, steps_per_phase=STEPS_PER_PHASE, extra_xi=None, rtol=1e-12):
     r"""Principal mode of :math:`-\phi'' + \beta\phi = \mu\xi^2\phi` (compiled Prüfer-Newton shooting).
 
     Parameters
     ----------
     beta, kappa_w : float
         Dissipation coefficient and wall Robin coefficient.
+    slip_heating : float
+        λ ≥ 0 of the slip heating: the wall condition is :math:`\phi' + (\kappa_w - \lambda\mu)\phi = 0`
+        (λ = c Σ0² = c/4, c the slip coefficient in units of h; docs/model.md, "Slip heating").
+        0 is the wall without slip, computed as before.
     steps_per_phase : float
         Magnus steps per unit of WKB phase (the error estimate uses half).
     extra_xi : array_like, optional
@@ -931,8 +1224,12 @@ def solve(beta, kappa_w, *, steps_per_phase=STEPS_PER_PHASE, extra_xi=None, rtol
     -------
     PrincipalMode
     """
-    mu, xs, phi, dphi, err, shots, status = _eigen(float(beta), float(kappa_w), float(steps_per_phase), float(rtol),
-                                                   True)
+    if slip_heating > 0:
+        mu, xs, phi, dphi, err, shots, status = _eigen_slip(float(beta), float(kappa_w), float(steps_per_phase),
+                                                            float(rtol), True, float(slip_heating))
+    else:
+        mu, xs, phi, dphi, err, shots, status = _eigen(float(beta), float(kappa_w), float(steps_per_phase),
+                                                       float(rtol), True)
     return PrincipalMode(
         eigenvalue=float(mu), xi=xs, phi=phi, dphi=dphi, method="fast", success=status == 0,
         message="principal mode (Prüfer angle below pi)" if status == 0 else STATUS[status],
@@ -942,13 +1239,16 @@ def solve(beta, kappa_w, *, steps_per_phase=STEPS_PER_PHASE, extra_xi=None, rtol
 
 
 @njit(cache=True)
-def _eigenvalue_only(beta, kappa, spp, rtol):
-    mu, xs, phi, dphi, err, shots, status = _eigen(beta, kappa, spp, rtol, False)
+def _eigenvalue_only(beta, kappa, spp, rtol, lam):
+    if lam > 0.0:
+        mu, xs, phi, dphi, err, shots, status = _eigen_slip(beta, kappa, spp, rtol, False, lam)
+    else:
+        mu, xs, phi, dphi, err, shots, status = _eigen(beta, kappa, spp, rtol, False)
     return mu, status
 
 
-def principal_eigenvalue(beta, kappa_w, *, steps_per_phase=STEPS_PER_PHASE, rtol=1e-12):
-    """Just μ1, the fastest call (for P0 alone: no profile, no error estimate).
+def principal_eigenvalue(beta, kappa_w, *, slip_heating=0.0, steps_per_phase=STEPS_PER_PHASE, rtol=1e-12):
+    """Just μ1, the fastest call (for P0 alone: no profile, no error estimate; ``slip_heating`` as in :func:`solve`).
 
     The same iteration as :func:`solve` with the same arguments, without storing the
     mode: the eigenvalue is the one the full solve returns, to the last bit.
@@ -958,7 +1258,8 @@ def principal_eigenvalue(beta, kappa_w, *, steps_per_phase=STEPS_PER_PHASE, rtol
     SolverError
         If the compiled solver reports a failure.
     """
-    mu, status = _eigenvalue_only(float(beta), float(kappa_w), float(steps_per_phase), float(rtol))
+    mu, status = _eigenvalue_only(float(beta), float(kappa_w), float(steps_per_phase), float(rtol),
+                                  float(slip_heating))
     if status:
         from ..errors import SolverError
 
@@ -967,10 +1268,13 @@ def principal_eigenvalue(beta, kappa_w, *, steps_per_phase=STEPS_PER_PHASE, rtol
 
 
 @njit(cache=True)
-def _solve_point(gamma, delta, free_space, ew, t, q, r, a, spp, plug_threshold, rtol, out):
+def _solve_point(gamma, delta, free_space, ew, t, q, r, a, slip, spp, plug_threshold, rtol, out):
     beta = gamma / (r * delta * delta)
     kappa = a * (1.0 - ew * ew) / (2.0 * r * delta)
-    mu, xs, phi, dphi, err, shots, status = _eigen(beta, kappa, spp, rtol, True)
+    if slip > 0.0:  # slip heating at both walls: lam = c Sigma0^2, c = slip delta (slip in grain diameters), Sigma0 = 1/2
+        mu, xs, phi, dphi, err, shots, status = _eigen_slip(beta, kappa, spp, rtol, True, 0.25 * slip * delta)
+    else:
+        mu, xs, phi, dphi, err, shots, status = _eigen(beta, kappa, spp, rtol, True)
     if status != 0:
         out[:] = math.nan
         out[1] = mu
@@ -994,15 +1298,16 @@ def _batch_parallel(params, spp, plug_threshold, rtol, out, status):
     for b in prange(nblk):
         for i in range(b, n, nblk):
             p = params[i]
-            status[i] = _solve_point(p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], spp, plug_threshold, rtol,
-                                     out[i])
+            status[i] = _solve_point(p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], spp, plug_threshold,
+                                     rtol, out[i])
 
 
 @njit(cache=True, nogil=True)
 def _batch_serial(params, spp, plug_threshold, rtol, out, status):
     for i in range(params.shape[0]):
         p = params[i]
-        status[i] = _solve_point(p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], spp, plug_threshold, rtol, out[i])
+        status[i] = _solve_point(p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], spp, plug_threshold, rtol,
+                                 out[i])
 
 
 #: column order of the ``params`` array of :func:`solve_batch`
@@ -1014,8 +1319,11 @@ def solve_batch(params, *, steps_per_phase=STEPS_PER_PHASE, plug_threshold=0.01,
 
     Parameters
     ----------
-    params : ndarray, shape (n, 8)
-        Columns in :data:`PARAM_ORDER`, already validated (e.g. by ChannelProblem rules).
+    params : ndarray, shape (n, 8) or (n, 9)
+        Columns in :data:`PARAM_ORDER`, already validated (e.g. by ChannelProblem rules), and
+        optionally a ninth, the slip length in grain diameters of both walls (finite; 0 if
+        absent). Its slip heating changes the eigenvalue; the profiles and flow velocities
+        are relative to the walls (the slip velocity is not added here).
     parallel : bool
         Use all numba threads (``numba.set_num_threads`` limits them).
 
@@ -1026,7 +1334,12 @@ def solve_batch(params, *, steps_per_phase=STEPS_PER_PHASE, plug_threshold=0.01,
     status : ndarray of int8, shape (n,)
         0 for success, else a key of :data:`STATUS`.
     """
-    params = np.ascontiguousarray(params, dtype=float)
+    params = np.asarray(params, dtype=float)
+    if params.ndim != 2 or params.shape[1] not in (8, 9):
+        raise ValueError("params must have 8 columns (PARAM_ORDER) or 9 (and the slip length)")
+    if params.shape[1] == 8:
+        params = np.column_stack((params, np.zeros(params.shape[0])))
+    params = np.ascontiguousarray(params)
     out = np.empty((params.shape[0], _NS))
     status = np.empty(params.shape[0], dtype=np.int8)
     kern = _batch_parallel if parallel else _batch_serial

@@ -132,7 +132,7 @@ def _mismatch(v, w, kappa_w):
     return (w + kappa_w * v) / (math.hypot(v, w) * math.hypot(1.0, kappa_w))
 
 
-def solve(beta, kappa_w, *, steps_per_phase=4.0, extra_xi=None, xtol=1e-15, estimate_error=True):
+def solve(beta, kappa_w, *, slip_heating=0.0, steps_per_phase=4.0, extra_xi=None, xtol=1e-15, estimate_error=True):
     r"""Principal mode of :math:`-\phi'' + \beta\phi = \mu\xi^2\phi` with the channel's conditions.
 
     Parameters
@@ -140,6 +140,11 @@ def solve(beta, kappa_w, *, steps_per_phase=4.0, extra_xi=None, xtol=1e-15, esti
     beta, kappa_w : float
         Dissipation coefficient and wall Robin coefficient (see
         :class:`grainflow.problem.ChannelProblem`).
+    slip_heating : float
+        λ ≥ 0: the wall condition is :math:`\phi' + (\kappa_w - \lambda\mu)\phi = 0` (slip heating,
+        docs/model.md). The mismatch G is then read against the μ-dependent coefficient; it
+        is still positive below μ1 and the Sturm bracket holds (the target angle falls with μ).
+        The mesh then resolves the plug like a band (the mode may sit in a wall-heated layer).
     steps_per_phase : float
         Magnus steps per unit of WKB phase (see :func:`~grainflow.steady.mode.phase_mesh`).
         The final solve uses twice this; the error estimate is the difference.
@@ -154,7 +159,11 @@ def solve(beta, kappa_w, *, steps_per_phase=4.0, extra_xi=None, xtol=1e-15, esti
     -------
     PrincipalMode
     """
-    n_nodes = mesh_size(eigenvalue_lower_bound(beta, kappa_w), beta, 2 * steps_per_phase)
+    lam = float(slip_heating)
+    dens = 1.0 if lam > 0 else 0.1  # plug density of the mesh
+    mesh = lambda mu, spp, **kw: phase_mesh(mu, beta, spp, plug_density=dens, **kw)  # noqa: E731
+    mu_bound = eigenvalue_lower_bound(beta, kappa_w, lam)
+    n_nodes = mesh_size(mu_bound, beta, 2 * steps_per_phase, plug_density=dens)
     if n_nodes > MAX_NODES:
         raise InputError("method", "fast for this problem", "magnus",
                          f"method 'magnus' integrates the whole plug: about {n_nodes:.2g} nodes, beyond its limit "
@@ -165,16 +174,15 @@ def solve(beta, kappa_w, *, steps_per_phase=4.0, extra_xi=None, xtol=1e-15, esti
         nonlocal shots
         shots += 1
         v, w, z = _end_state(step_propagators(xi, mu, beta))
-        return _mismatch(v, w, kappa_w), z
+        return _mismatch(v, w, kappa_w - lam * mu), z
 
     coarse = max(2.0, steps_per_phase / 2)
-    mu_lo, mu_hi, _ = bracket_principal(lambda mu: end(mu, phase_mesh(mu, beta, coarse)),
-                                        eigenvalue_lower_bound(beta, kappa_w))
+    mu_lo, mu_hi, _ = bracket_principal(lambda mu: end(mu, mesh(mu, coarse)), mu_bound)
 
     def root(xi, lo, hi):
         return brentq(lambda mu: end(mu, xi)[0], lo, hi, xtol=1e-300, rtol=max(xtol, 1e-15), maxiter=200)
 
-    mu = root(phase_mesh(mu_hi, beta, coarse), mu_lo, mu_hi)
+    mu = root(mesh(mu_hi, coarse), mu_lo, mu_hi)
 
     def polish(xi, mu0):
         # The mesh now follows mu0; the root moves by the discretisation error only.
@@ -192,8 +200,8 @@ def solve(beta, kappa_w, *, steps_per_phase=4.0, extra_xi=None, xtol=1e-15, esti
 
     err = float("nan")
     if estimate_error:
-        mu_c = polish(phase_mesh(mu, beta, steps_per_phase), mu)
-    xi = phase_mesh(mu, beta, 2 * steps_per_phase, extra=extra_xi)
+        mu_c = polish(mesh(mu, steps_per_phase), mu)
+    xi = mesh(mu, 2 * steps_per_phase, extra=extra_xi)
     mu_f = polish(xi, mu)
     if estimate_error:
         err = abs(mu_f - mu_c) / mu_f

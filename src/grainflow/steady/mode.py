@@ -87,29 +87,57 @@ def robin_frequency(kappa_w: float) -> float:
     return brentq(f, 0.0, math.pi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
 
 
-def eigenvalue_lower_bound(beta: float, kappa_w: float) -> float:
+def eigenvalue_lower_bound(beta: float, kappa_w: float, slip_heating: float = 0.0) -> float:
     r"""Strict lower bound :math:`4(\beta + \omega^2) < \mu_1`.
 
-    From the Rayleigh quotient, since :math:`\xi^2 < 1/4` on the half channel.
+    From the Rayleigh quotient, since :math:`\xi^2 < 1/4` on the half channel. With slip
+    heating (λ = ``slip_heating`` > 0, wall condition :math:`\phi' + (\kappa_w - \lambda\mu)\phi = 0`)
+    the quotient's weight gains the point mass λ at the wall, and the bound is 4ν with ν the
+    principal eigenvalue of :math:`-\phi'' + \beta\phi = \nu\phi`,
+    :math:`\phi' + (\kappa_w - 4\lambda\nu)\phi = 0` at the wall (:func:`slip_bound`).
     """
+    if slip_heating > 0:
+        return 4.0 * slip_bound(beta, kappa_w, slip_heating)
     return 4.0 * (beta + robin_frequency(kappa_w) ** 2)
 
 
-def _phase(mu, beta, n_sample=4097):
+def slip_bound(beta: float, kappa_w: float, slip_heating: float) -> float:
+    r"""ν of :func:`eigenvalue_lower_bound` with slip heating λ > 0.
+
+    φ = cos ωξ (ν = β + ω²) or cosh ϖξ (ν = β − ϖ²): the wall condition reads
+    s(ν) = κ_w − 4λν with s = ω tan(ω/2), or −ϖ tanh(ϖ/2); s(ν) + 4λν − κ_w increases
+    from below zero at ν = 0 to +∞ at β + π², so ν is its one root there.
+    """
+    lam = slip_heating
+    if 4.0 * lam * beta - kappa_w >= 0:  # s(beta) = 0: the root is at or below beta, phi = cosh
+        def g(nu):
+            om = math.sqrt(beta - nu)
+            return -om * math.tanh(om / 2) + 4.0 * lam * nu - kappa_w
+
+        return brentq(g, 0.0, beta, xtol=1e-300, rtol=4 * np.finfo(float).eps) if g(beta) > 0 else beta
+
+    def h(om):  # the sign of s + 4 lam nu - kappa_w on [0, pi], without the pole of tan
+        return om * math.sin(om / 2) - (kappa_w - 4.0 * lam * (beta + om * om)) * math.cos(om / 2)
+
+    om = brentq(h, 0.0, math.pi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+    return beta + om * om
+
+
+def _phase(mu, beta, n_sample=4097, plug_density=0.1):
     """Sample points on [0, 1/2] and the cumulative phase of the mesh density there (see :func:`phase_mesh`)."""
     s = np.linspace(0.0, 0.5, n_sample)
     c = beta - mu * s**2
-    w = np.sqrt(np.abs(c)) * np.where(c > 0, 0.1, 1.0) + np.cbrt(2.0 * mu * s) + 16.0
+    w = np.sqrt(np.abs(c)) * np.where(c > 0, plug_density, 1.0) + np.cbrt(2.0 * mu * s) + 16.0
     return s, np.concatenate(([0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(s))))
 
 
-def mesh_size(mu, beta, steps_per_phase, n_min=24) -> int:
+def mesh_size(mu, beta, steps_per_phase, n_min=24, plug_density=0.1) -> int:
     """Number of steps of :func:`phase_mesh` (without extra points)."""
-    _, phase = _phase(mu, beta)
+    _, phase = _phase(mu, beta, plug_density=plug_density)
     return max(n_min, int(math.ceil(phase[-1] * steps_per_phase)))
 
 
-def phase_mesh(mu, beta, steps_per_phase, n_min=24, extra=None, n_sample=4097):
+def phase_mesh(mu, beta, steps_per_phase, n_min=24, extra=None, n_sample=4097, plug_density=0.1):
     r"""Nodes on [0, 1/2] equidistributing the local rate of change of the solution.
 
     The density is :math:`\omega(\xi) = f\sqrt{|c|} + (2\mu\xi)^{1/3} + 2`,
@@ -119,9 +147,11 @@ def phase_mesh(mu, beta, steps_per_phase, n_min=24, extra=None, n_sample=4097):
     solution is the growing exponential, whose direction errors decay as the
     integration proceeds outwards, and Magnus steps are exact for constant c,
     so a tenth of the density gives the same eigenvalue accuracy (measured).
+    With slip heating the mode may live in a plug next to the wall (a wall-heated
+    layer): ``plug_density`` = 1 then resolves the plug like a band.
     Points of ``extra`` (in [0, 1/2]) are added.
     """
-    s, phase = _phase(mu, beta, n_sample)
+    s, phase = _phase(mu, beta, n_sample, plug_density)
     n = max(n_min, int(math.ceil(phase[-1] * steps_per_phase)))
     xi = np.interp(np.linspace(0.0, phase[-1], n + 1), phase, s)
     xi[0], xi[-1] = 0.0, 0.5

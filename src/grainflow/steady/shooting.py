@@ -39,25 +39,27 @@ def plug_amplification(mu, beta, n=4001):
     return 2.0 * float(np.sum(0.5 * (root[1:] + root[:-1]) * np.diff(s))) / math.log(10.0)
 
 
-def _shoot(mu, beta, kappa_w, xi_desc):
+def _shoot(mu, beta, kappa_w, xi_desc, lam=0.0):
     def rhs(x, y):
         return (y[1], (beta - mu * x * x) * y[0])
 
+    # the wall condition [14] with slip heating: phi' = -(kappa_w - lam mu) phi at the wall
     sol = solve_ivp(
-        rhs, (0.5, 0.0), (1.0, -kappa_w), method="DOP853", t_eval=xi_desc, rtol=_RTOL, atol=1e-20
+        rhs, (0.5, 0.0), (1.0, -(kappa_w - lam * mu)), method="DOP853", t_eval=xi_desc, rtol=_RTOL, atol=1e-20
     )
     if sol.status != 0 or not np.all(np.isfinite(sol.y)):
         raise SolverError(f"integration from the wall failed: {sol.message}")
     return sol.y
 
 
-def solve(beta, kappa_w, *, extra_xi=None, steps_per_phase=8.0, max_amplification=12.0):
+def solve(beta, kappa_w, *, slip_heating=0.0, extra_xi=None, steps_per_phase=8.0, max_amplification=12.0):
     r"""Principal mode by Haff's wall-to-centre shooting.
 
     Parameters
     ----------
-    beta, kappa_w : float
-        As in :func:`grainflow.steady.magnus.solve`.
+    beta, kappa_w, slip_heating : float
+        As in :func:`grainflow.steady.magnus.solve` (with slip heating the wall slope of each
+        shot is -(κ_w − λμ) φ, and the centre slope still changes sign only at the eigenvalues).
     extra_xi : array_like, optional
         Output nodes (in ξ).
     steps_per_phase : float
@@ -75,8 +77,8 @@ def solve(beta, kappa_w, *, extra_xi=None, steps_per_phase=8.0, max_amplificatio
     def g(mu):
         nonlocal shots
         shots += 1
-        xi = phase_mesh(mu, beta, 2.0)[::-1]
-        y = _shoot(mu, beta, kappa_w, xi)
+        xi = phase_mesh(mu, beta, 2.0, plug_density=dens)[::-1]
+        y = _shoot(mu, beta, kappa_w, xi, lam)
         v0, w0 = y[0, -1], y[1, -1]
         # below mu_1 the centre slope dphi/dxi is negative (phi rises from the wall inwards)
         return -w0 / math.hypot(v0, w0), count_sign_changes(y[0])
@@ -86,7 +88,9 @@ def solve(beta, kappa_w, *, extra_xi=None, steps_per_phase=8.0, max_amplificatio
         return PrincipalMode(eigenvalue=float("nan"), xi=empty, phi=empty, dphi=empty, method="shooting",
                              success=False, message=message, n_shots=shots)
 
-    mu_lo = eigenvalue_lower_bound(beta, kappa_w)
+    lam = float(slip_heating)
+    dens = 1.0 if lam > 0 else 0.1  # plug density of the mesh (a wall-heated layer is resolved like a band)
+    mu_lo = eigenvalue_lower_bound(beta, kappa_w, lam)
     amp = plug_amplification(mu_lo, beta)
     if amp > 300:  # the wanted solution underflows against the growing one: do not try
         return failed(
@@ -99,8 +103,8 @@ def solve(beta, kappa_w, *, extra_xi=None, steps_per_phase=8.0, max_amplificatio
     except SolverError as exc:
         return failed(f"{exc}: plug too wide for shooting from the wall (error amplification ~1e{amp:.0f})")
     amp = plug_amplification(mu, beta)
-    xi = phase_mesh(mu, beta, steps_per_phase, extra=extra_xi)
-    y = _shoot(mu, beta, kappa_w, xi[::-1])
+    xi = phase_mesh(mu, beta, steps_per_phase, extra=extra_xi, plug_density=dens)
+    y = _shoot(mu, beta, kappa_w, xi[::-1], lam)
     phi, dphi = y[0][::-1], y[1][::-1]
     s = np.max(np.abs(phi))
     phi, dphi = phi / s, dphi / s
