@@ -13,7 +13,9 @@ instant by the grain content ΔH (paper [15]–[16] with the corrected 3/δ):
     P(\tau) &= \frac{3t}{\Delta H}\int_0^1 V^2\,dY,
 
 with the wall condition [14] for V at each wall and no slip (or the slip of Hui et
-al. 1984) for U. The term in :math:`\dot P` is the compression work of the small
+al. 1984) for U. With slip, the wall stress's work against the slip velocity heats the
+grains at the wall: the conducted flux into the wall is the collisional loss [12] minus
+this slip heating (docs/model.md, "Slip heating"). The term in :math:`\dot P` is the compression work of the small
 transverse drift that mass conservation requires when the gap s ∝ V²/P changes
 (docs/model.md derives it). Its steady state is exactly the steady eigenproblem.
 
@@ -21,7 +23,7 @@ Numerics (choices and why)
 --------------------------
 * Unknowns U and w = ln V on the Chebyshev–Gauss–Lobatto points of [0, 1]:
   V > 0 by construction, and the wall condition V = α V' becomes the *linear*
-  Neumann condition w' = 1/α. Both profiles are analytic, so collocation
+  Neumann condition w' = 1/α (with slip heating, w' = 1/α − (cq/r)(U'/V)²). Both profiles are analytic, so collocation
   converges geometrically (ln V stays smooth even where V falls by 10⁻⁵ in the plug).
 * The energy equation divided by V² is a conservation law for the entropy-like
   variable z = (1+6t) w − 3t ln Q, Q = ∫V² dY (z = ln V + 3t ln s + const):
@@ -137,6 +139,13 @@ class Discretisation:
 
     * U: U − c₀ U' = 0 at Y = 0 and U + c₁ U' = 0 at Y = 1 (c = slip length · δ; 0 is no slip);
     * w: w' = 1/α₀ at Y = 0 and w' = −1/α₁ at Y = 1 (paper [14], 1/α = a(1 − e_w²)/(2rδ)).
+
+    With slip (finite c > 0) the w rows gain the slip heating: the energy flux from the wall
+    into the grains is the wall stress's work against the slip, η U' · U = c η U'², minus the
+    collisional loss, so (rδP/t) V' = (rδP/t) V/α₀ − c₀ η U'² at Y = 0, i.e.
+    w' = 1/α₀ − (c₀ q/r)(U'/V)² (and w' = −1/α₁ + (c₁ q/r)(U'/V)² at Y = 1): nonlinear rows,
+    with their Jacobian from :meth:`boundary_jacobian`. A frictionless wall (c = ∞) carries
+    no stress and does no work.
     """
 
     def __init__(self, problem: ChannelProblem, n: int):
@@ -158,6 +167,8 @@ class Discretisation:
         self.m = m
         self.interior = np.r_[1:n]
         self._brows = self._boundary_rows()
+        # slip heating at each wall: (c q / r) (U'/V)^2 in the w rows (0: no slip, or a frictionless wall)
+        self._heat = tuple(0.0 if (c == 0 or math.isinf(c)) else c * p.q / p.r for c in self.slip)
 
     # -- fields ---------------------------------------------------------------------------
     def split(self, y):
@@ -188,13 +199,38 @@ class Discretisation:
         return fu, gz, dict(v=v, p=p, uy=uy, wy=wy, eta=eta, flux=flux, b=b)
 
     def boundary_residual(self, y):
-        """Residuals of the four wall conditions (linear in y)."""
+        """Residuals of the four wall conditions (linear in y without slip heating)."""
         _, rows = self.boundary_rows()
-        return rows @ y - np.array([0.0, 0.0, self.robin[0], -self.robin[1]])
+        res = rows @ y - np.array([0.0, 0.0, self.robin[0], -self.robin[1]])
+        if any(self._heat):
+            g, m = self.grid, self.m
+            u, w = self.split(y)
+            for k, (node, sign) in enumerate(((0, 1.0), (m - 1, -1.0))):
+                if self._heat[k]:
+                    uy = float(g.d1[node] @ u)
+                    res[2 + k] += sign * self._heat[k] * uy * uy * math.exp(-2.0 * w[node])
+        return res
 
     def boundary_rows(self):
-        """Linear wall conditions as rows of the Jacobian: (indices of the rows, rows)."""
+        """The linear parts of the wall conditions as rows of the Jacobian: (indices of the rows, rows)."""
         return self._brows
+
+    def boundary_jacobian(self, y):
+        """(indices, rows): the wall conditions' rows of the Jacobian at y (:meth:`boundary_rows` plus,
+        with slip heating, the derivative of its term)."""
+        bidx, rows = self._brows
+        if not any(self._heat):
+            return bidx, rows
+        rows = rows.copy()
+        g, m = self.grid, self.m
+        u, w = self.split(y)
+        for k, (node, sign) in enumerate(((0, 1.0), (m - 1, -1.0))):
+            if self._heat[k]:
+                uy = float(g.d1[node] @ u)
+                e = math.exp(-2.0 * w[node])
+                rows[2 + k, :m] += sign * self._heat[k] * 2.0 * uy * e * g.d1[node]
+                rows[2 + k, m + node] += -2.0 * sign * self._heat[k] * uy * uy * e
+        return bidx, rows
 
     def _boundary_rows(self):
         g, m = self.grid, self.m
@@ -238,9 +274,12 @@ class Discretisation:
 
         Returns kinetic energy ∫U²/2, fluctuation energy ∫V²/2, and the rates of
         gravity work ∫U, collisional dissipation ∫γPV/(tδ), wall loss
-        (rδP/t)(V₀/α₀ + V₁/α₁) and slip work Σ c η U'² at the walls. In the continuum
-        d/dτ(kinetic + fluctuation) = gravity − dissipation − wall loss − slip work
-        exactly (the compression work integrates to zero).
+        (rδP/t)(V₀/α₀ + V₁/α₁) and slip work Σ c η U'² at the walls. The slip work leaves
+        the kinetic energy and heats the grains at the walls (slip heating), so in the
+        continuum d/dτ kinetic = gravity − shear heating − slip work,
+        d/dτ fluctuation = shear heating + slip work − dissipation − wall loss, and
+        d/dτ(kinetic + fluctuation) = gravity − dissipation − wall loss exactly (the
+        compression work integrates to zero).
         """
         g = self.grid
         u, w = self.split(y)
@@ -297,7 +336,7 @@ def _stage_matrix(disc, y, h):
     jac[:m, m:] = -h * fu_w
     jac[m:, :m] = -h * gz_u
     jac[m:, m:] = z_w - h * gz_w
-    bidx, brows = disc.boundary_rows()
+    bidx, brows = disc.boundary_jacobian(y)
     jac[bidx] = brows
     return scipy.linalg.lu_factor(jac, check_finite=False)
 
@@ -391,8 +430,9 @@ SERIES = {
     "gravity_work": ("∫ gravity work rate dτ since τ = 0", "rho g h^2"),
     "dissipation": ("∫ collisional dissipation dτ since τ = 0", "rho g h^2"),
     "wall_loss": ("∫ wall energy loss [12] dτ since τ = 0", "rho g h^2"),
-    "slip_work": ("∫ work against wall slip dτ since τ = 0", "rho g h^2"),
-    "budget_residual": ("Δ(kinetic + fluctuation) − (gravity − dissipation − wall loss − slip)", "rho g h^2"),
+    "slip_work": ("∫ work of the wall stresses against the slip dτ since τ = 0 (slip heating: from the kinetic "
+                  "to the fluctuation energy)", "rho g h^2"),
+    "budget_residual": ("Δ(kinetic + fluctuation) − (gravity − dissipation − wall loss)", "rho g h^2"),
     "rate_of_change": ("max(|ΔU|/max|U|, |Δ ln V|)/Δτ over the step", "sqrt(g/h)"),
 }
 _RATE_KEYS = ("gravity_work_rate", "dissipation_rate", "wall_loss_rate", "slip_work_rate")
@@ -742,8 +782,9 @@ def solve_transient(problem: ChannelProblem, t_end: float = 1e3, *, initial="res
                    max_thermal_velocity=float(v_now.max()), min_thermal_velocity=float(v_now.min()),
                    kinetic_energy=er["kinetic_energy"], fluctuation_energy=er["fluctuation_energy"],
                    gravity_work=cum[0], dissipation=cum[1], wall_loss=cum[2], slip_work=cum[3],
+                   # the slip work moves energy from U to V (slip heating): no term of the total
                    budget_residual=er["kinetic_energy"] + er["fluctuation_energy"] - e0
-                   - (cum[0] - cum[1] - cum[2] - cum[3]),
+                   - (cum[0] - cum[1] - cum[2]),
                    rate_of_change=rate)
         for k in SERIES:
             series[k].append(float(row[k]))
@@ -933,7 +974,6 @@ def discrete_steady_state(problem: ChannelProblem, points: int | None = None, *,
         ev = solve_steady(problem).evaluate(disc.grid.y)
         guess = (ev["flow_velocity"], ev["thermal_velocity"])
     y = np.r_[np.asarray(guess[0], float), np.log(np.asarray(guess[1], float))]
-    bidx, brows = disc.boundary_rows()
     prev = math.inf
     for _ in range(max_iter):
         (fu, gz, _), (fu_u, fu_w, gz_u, gz_w), _ = disc.jacobians(y)
@@ -941,6 +981,7 @@ def discrete_steady_state(problem: ChannelProblem, points: int | None = None, *,
             fu, gz = fu + source[0], gz + source[1]
         res = np.r_[fu, gz]
         jac = np.block([[fu_u, fu_w], [gz_u, gz_w]])
+        bidx, brows = disc.boundary_jacobian(y)
         jac[bidx] = brows
         res[bidx] = disc.boundary_residual(y)
         dy = np.linalg.solve(jac, -res)
@@ -1005,7 +1046,7 @@ def linear_stability(problem: ChannelProblem, points: int | None = None) -> Stab
     r"""Eigenvalues of M δẏ = J δy about the discrete steady state.
 
     J is the Jacobian of the collocated right-hand sides (∂τU, ∂τz) with respect to
-    (U, ln V), with the linear wall conditions as its boundary rows; M is the
+    (U, ln V), with the wall conditions (linearised, with slip heating) as its boundary rows; M is the
     Jacobian of (U, z) with respect to (U, ln V) (identity for U, the rank-one
     corrected (1+6t)I − 3t·1·(2wV²/Q)ᵀ for z) with zero boundary rows, so the
     wall rows give infinite eigenvalues, which are dropped. The generalised problem
@@ -1017,7 +1058,7 @@ def linear_stability(problem: ChannelProblem, points: int | None = None) -> Stab
     m = disc.m
     y = discrete_steady_state(problem, points)
     (_, _, _), (fu_u, fu_w, gz_u, gz_w), z_w = disc.jacobians(y)
-    bidx, brows = disc.boundary_rows()
+    bidx, brows = disc.boundary_jacobian(y)
     jac = np.block([[fu_u, fu_w], [gz_u, gz_w]])
     mass = np.block([[np.eye(m), np.zeros((m, m))], [np.zeros((m, m)), z_w]])
     jac[bidx] = brows
