@@ -167,8 +167,8 @@ def p_cu(sol):
 def test_slip_length_from_diffuse_fraction():
     from grainflow.model import slip_length_from_diffuse_fraction
 
-    assert slip_length_from_diffuse_fraction(1.0) == 1.0
-    assert slip_length_from_diffuse_fraction(0.25, q=1.2) == pytest.approx(4.8)
+    assert slip_length_from_diffuse_fraction(1.0) == 0.5  # q (2 - f)/(2 f): Maxwell's averaging
+    assert slip_length_from_diffuse_fraction(0.25, q=1.2) == pytest.approx(4.2)
     for bad in (0.0, 1.5, -0.1):
         with pytest.raises(InputError, match="diffuse_fraction"):
             slip_length_from_diffuse_fraction(bad)
@@ -183,7 +183,7 @@ def test_diffuse_fraction_flag():
     run = lambda *a: subprocess.run([sys.executable, "-m", "grainflow.cli", "solve", "--gamma", "0.1", "--delta", "0.01",  # noqa: E731
                                      "--free-space", "0.1", "--wall-restitution", "0.5", "--json", *a],
                                     capture_output=True, text=True, timeout=120)
-    a, b = run("--diffuse-fraction", "0.25", "--q", "1.2"), run("--slip-length", "4.8", "--q", "1.2")
+    a, b = run("--diffuse-fraction", "0.25", "--q", "1.2"), run("--slip-length", "4.2", "--q", "1.2")
     assert a.returncode == 0 and b.returncode == 0
     import json
 

@@ -41,7 +41,8 @@ SCHEMA = {
     "wall": {
         "restitution": (0.69, "grain-wall restitution e_w of the wall at Y = 0 (and of both walls by default)"),
         "a": (1.0, "wall-loss constant a of [12]"),
-        "slip_length": (0.0, "slip length in grain diameters, u = c du/dy (0: no slip; q/f for a diffuse fraction f)"),
+        "slip_length": (0.0, "slip length in grain diameters, u = c du/dy (0: no slip; q (2 - f)/(2 f) for a diffuse "
+                             "fraction f)"),
     },
     "wall_right": {
         "restitution": (None, "the wall at Y = 1, if it differs (default: as [wall])"),

@@ -37,7 +37,8 @@ _SI = {  # --si flags -> (PhysicalChannel name, help)
     "--b": ("b", "constant b of gamma = b (1 - eps^2) (default 1)"),
 }
 _SLIP = {"--slip-length": ("slip_length", "wall slip length in grain diameters, u = c du/dy (default 0: no slip; "
-                                          "q/f for a fraction f of diffuse wall collisions: see --diffuse-fraction)")}
+                                          "q (2 - f)/(2 f) for a fraction f of diffuse wall collisions: see "
+                                          "--diffuse-fraction)")}
 _RIGHT_WALL = {  # CLI flag -> (API name, help): the wall at Y = 1 when it differs
     "--wall-restitution-right": ("wall_restitution_right", "restitution of the wall at Y = 1 (default: as --wall-restitution)"),
     "--a-right": ("a_right", "wall-loss constant a of the wall at Y = 1 (default: as --a)"),
@@ -94,7 +95,8 @@ def _add_constant_and_wall_flags(parser, slip_note=""):
     for flag, (name, hlp) in _SLIP.items():
         parser.add_argument(flag, dest=name, default=None, metavar="X", help=hlp + slip_note)
     parser.add_argument("--diffuse-fraction", dest="diffuse_fraction", default=None, metavar="F",
-                        help="instead of --slip-length: fraction f in (0, 1] of diffuse wall collisions, c/d = q/f")
+                        help="instead of --slip-length: fraction f in (0, 1] of diffuse wall collisions, "
+                             "c/d = q (2 - f)/(2 f)")
     for flag, (name, hlp) in _RIGHT_WALL.items():
         parser.add_argument(flag, dest=name, default=None, metavar="X", help=hlp)
 

@@ -108,22 +108,28 @@ def damping_length(diameter, inelasticity_, r=1.0):
 
 
 def slip_length_from_diffuse_fraction(diffuse_fraction: float, q: float = 1.0) -> float:
-    r"""Wall slip length in grain diameters, :math:`c/d = q/f`, for a fraction f of diffuse wall collisions.
+    r"""Wall slip length in grain diameters, :math:`c/d = q(2 - f)/(2f)`, for a fraction f of diffuse wall collisions.
 
-    Derivation in the spirit of Hui, Haff, Ungar & Jackson (1984) and of [12]-[14]:
-    grains next to the wall hit it :math:`\bar v/s` times per unit time, with areal
-    number density :math:`1/d^2` and mass :math:`m = \rho d^3`. A specular collision
-    keeps the tangential momentum; a diffuse one (fraction f) gives it up, on average
-    :math:`m u_0` at slip velocity :math:`u_0`. So the wall stress is
-    :math:`f\rho d\bar v u_0/s`, and equating it to the shear stress
-    :math:`\eta\,du/dy = q d^2\rho\bar v/s\;du/dy` of [5] gives
-    :math:`u_0 = (q d/f)\,du/dy`: both :math:`\bar v` and s cancel, as they do in [14].
+    Derivation in the spirit of Hui, Haff, Ungar & Jackson (1984) and of [12]-[14]
+    (docs/model.md, "The slip length from a diffuse fraction"): grains next to the wall
+    hit it :math:`\bar v/s` times per unit time, with areal number density :math:`1/d^2`
+    and mass :math:`m = \rho d^3`. A specular collision keeps the tangential momentum; a
+    diffuse one (fraction f) re-emits the grain with none. Incident grains with the mean
+    tangential velocity :math:`u_i` leave with :math:`(1 - f)u_i`, so the wall stress is
+    :math:`f\rho d\bar v u_i/s`; the slip velocity is the mean of the incident and
+    reflected streams (Maxwell's averaging), :math:`u_0 = (1 - f/2)u_i`. Equating the
+    stress to :math:`\eta\,du/dy = q d^2\rho\bar v/s\;du/dy` of [5] gives
+    :math:`u_0 = q d\,(2 - f)/(2f)\,du/dy`: Maxwell's slip coefficient (2 − f)/f with
+    Haff's collision length q d/2 in place of the mean free path; both :math:`\bar v` and
+    s cancel, as they do in [14]. The collision rate carries an order-one prefactor (like
+    the constant a of [12]) that the slip length absorbs: the formula fixes the dependence
+    on f and the order of magnitude.
 
     Parameters
     ----------
     diffuse_fraction : float
-        f in (0, 1]; f = 1 (fully rough wall) gives c = q d; f -> 0 (smooth wall) gives
-        unbounded slip, for which no steady state exists.
+        f in (0, 1]; f = 1 (fully rough wall) gives c = q d/2; f -> 0 (smooth wall) gives
+        unbounded slip (c/d ~ q/f), for which no steady state exists.
     q : float
         Viscosity constant of [5].
     """
@@ -134,4 +140,4 @@ def slip_length_from_diffuse_fraction(diffuse_fraction: float, q: float = 1.0) -
         raise InputError("diffuse_fraction", "in (0, 1]", diffuse_fraction)
     if not q > 0:
         raise InputError("q", "in (0, inf)", q)
-    return q / f
+    return q * (2.0 - f) / (2.0 * f)
