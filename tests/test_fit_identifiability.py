@@ -52,7 +52,6 @@ def run(*args):
     (["q"], ("solid_fraction",), START, "q is not determined: the density profiles depend on the shape of V only"),
     (["q", "r"], ("gap_over_diameter",), START, "q is not determined"),
     (["r", "b", "a"], ("solid_fraction",), START, "r*s, b*s, a*s for any s > 0"),
-    (["slip_length"], ("granular_temperature",), START, "between equal walls the slip moves only U"),
     (["b"], ("flow_velocity",), ChannelProblem(gamma=0.0, delta=0.02, free_space=0.1, wall_restitution=0.5),
      "gamma = b (1 - eps^2) = 0"),
     (["a"], ("flow_velocity",), ChannelProblem(gamma=0.1, delta=0.02, free_space=0.1, wall_restitution=1.0),
@@ -73,6 +72,15 @@ def test_separable_sets_are_not_refused():
     fit = fit_constants(PERTURBED, data_of(true, ("flow_velocity", "granular_temperature")), ["q", "r", "b", "a"])
     for n, v in (("q", 0.8), ("r", 1.1), ("b", 1.3), ("a", 1.4)):
         assert fit.values[n] == pytest.approx(v, rel=1e-6), n
+
+
+def test_slip_is_seen_in_the_temperature_of_equal_walls():
+    """Slip heating (C Sigma0^2 mu in [14']) puts the slip length into V's wall condition, so T alone fixes it."""
+    true = ChannelProblem(**{**TRUE.to_dict(), "slip_length": 1.5})
+    fit = fit_constants(ChannelProblem(**{**true.to_dict(), "slip_length": 0.5}),
+                        data_of(true, ("granular_temperature",)), ["slip_length"])
+    assert fit.values["slip_length"] == pytest.approx(1.5, rel=1e-6)
+    assert 0 < fit.standard_errors["slip_length"] < 0.1
 
 
 def test_unequal_slips_from_v_alone():

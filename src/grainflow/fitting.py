@@ -73,14 +73,14 @@ named; with solid-fraction (or gap) data ``free_space`` can be fitted, which fix
 The profiles depend on the constants only through (docs/model.md)
 :math:`\beta = \gamma/(r\delta^2)` with :math:`\gamma = b(1-\epsilon^2)`, the wall
 coefficients :math:`\kappa_w = a(1-e_w^2)/(2r\delta)` ([14]) and the slip lengths (which
-move only U when the walls are equal) through the shapes, and through the amplitudes
+shift U and, through the slip heating of [14'], change the wall condition of V) through the
+shapes, and through the amplitudes
 :math:`V \propto (qr)^{-1/4}`, :math:`U \propto r^{1/4}q^{-3/4}`; s/d = ΔH V²/(3∫V²), S and ν
 depend on the shape of V only, and t cancels everywhere (P0 ∝ t in [16]: only the wall
 pressure measures it). :func:`fit_constants` therefore raises :class:`InputError` naming
 ``fit`` — before any solving — when these exponents already make the requested constants
 inseparable for the given observables (t; a with e_w of one wall, which enter only as
-a(1 − e_w²); q from density profiles alone; r, b and a from density alone; the slip from
-V or ν of equal walls; ...), when there are no more data than constants (zero degrees of
+a(1 − e_w²); q from density profiles alone; r, b and a from density alone; ...), when there are no more data than constants (zero degrees of
 freedom: no residual to judge the fit by, and no scatter to take errors from), and after
 the fit when the weighted Jacobian at the optimum has a singular value below ``rank_tol``
 of the largest (the data at hand do not constrain that combination, e.g. e_w of a nearly
@@ -828,8 +828,9 @@ def _structural_rows(problem: ChannelProblem, names, observables):
         row = {w["e"]: 1.0, "r": -1.0}
         row[w["a"]] = 1.0 if e_w < 1 else 0.0
         rows.append(row)
-    if groups["velocity"] or not symmetric:  # slip: U itself, and for unequal walls Sigma0 and with it V
-        rows += [{w0["c"]: 1.0}, {w1["c"]: 1.0}]
+    # the slip moves U itself and, through the slip heating C Sigma0^2 mu of [14'], the wall condition of V
+    # (and so every observable, density included); for unequal walls also Sigma0
+    rows += [{w0["c"]: 1.0}, {w1["c"]: 1.0}]
     if groups["thermal"]:
         rows.append({"q": -0.25, "r": -0.25, "free_space": 0.5})  # V ~ (q r)^(-1/4) Delta H^(1/2)
     if groups["velocity"]:
@@ -877,8 +878,6 @@ def _why(names_in, observables, symmetric, problem) -> str:
     if s == {"q"} and "flow_velocity" not in observables and not {"thermal_velocity", "granular_temperature"} & set(
             observables):
         return "the density profiles depend on the shape of V only (s/d = Delta H V^2/(3 int V^2)), not on q"
-    if s <= {"slip_length", "slip_length_right"} and symmetric:
-        return "between equal walls the slip moves only U"
     if s <= {"a", "a_right"}:
         return "a has no effect on an adiabatic wall (e_w = 1)"
     return "the profiles depend on them only through beta ~ b/r, kappa_w ~ a (1 - e_w^2)/r, the slip, " \
@@ -1160,8 +1159,13 @@ def fit_constants(problem: ChannelProblem, data: ProfileData, names, *, b=1.0, m
         e = np.zeros(len(names))
         e[j] = step
         jac[:, j] = (resid(res.x + e) - resid(res.x - e)) / (2 * step)
-    at_bounds = {n: ("lower" if res.active_mask[i] < 0 else "upper") for i, n in enumerate(names)
-                 if res.active_mask[i] != 0 and n not in _UNIT_INTERVAL}
+    # on a bound: least_squares' active set, or within 1e-9 (in the log) of a bound, where trf stops when the
+    # optimum lies beyond it (its own test is relative to xtol = 1e-14, tighter than its last steps)
+    near = 1e-9
+    at_bounds = {n: ("lower" if res.active_mask[i] < 0 or res.x[i] - lo[i] < near else "upper")
+                 for i, n in enumerate(names)
+                 if (res.active_mask[i] != 0 or min(res.x[i] - lo[i], hi[i] - res.x[i]) < near)
+                 and n not in _UNIT_INTERVAL}
     free = [i for i, n in enumerate(names) if n not in at_bounds]
     jf = jac[:, free]
     cov_theta = np.full((len(names), len(names)), math.nan)

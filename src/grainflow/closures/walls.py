@@ -78,7 +78,8 @@ class HuiPartialSlip(HaffNoSlip):
     τ_w = μ u_s/ℓ (μ from the closure); energy_flux = τ_w u_s − Q_w (the slip work enters
     the flow, docs/model.md "Wall slip"). ℓ = ``slip_length_grains`` × d.
     :meth:`from_diffuse_fraction` takes ℓ/d = q(2 − f)/(2f) (Maxwell's averaging,
-    docs/model.md) or, with ``maxwell=False``, q/f (:func:`grainflow.model.slip_length_from_diffuse_fraction`).
+    docs/model.md; :func:`grainflow.model.slip_length_from_diffuse_fraction`) or, with ``maxwell=False``,
+    q/f (no averaging, the older estimate).
     """
 
     slip_length_grains: float = 1.0
