@@ -13,9 +13,13 @@ For each steady run, with the fitted constants (``fit.json``) in the case's prob
   spheres) and with the densest packing (hexagonal disks 0.907, fcc spheres 0.740) as the
   reference; the constants q, r, b, a, t scale with ΔH (U, V and P do not change when they
   are multiplied together), so the ratio of the two ΔH is the factor between the constants
-  fitted with either reference.
+  fitted with either reference;
+- the walls: the fitted slip length c/d, the diffuse fraction it corresponds to,
+  f = 2q/(2c/d + q) (c/d = q(2 − f)/(2f), Maxwell's averaging; q and so f depend on the
+  reference packing, c/d does not), and the fitted model's slip heating of the grains at the
+  walls against their collisional wall loss (the two wall terms of [14']).
 
-Prints one markdown table.
+Prints two markdown tables.
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs="+", help="output folders of grainflow dem")
     args = ap.parse_args()
+    walls = []
     print("| run | ν̄ | ΔH (model cell) | model s/d: mean, max | ν next to the walls: DEM, model | "
           "ΔH (close packing) | constants × (close-packing reference) |")
     print("|---|---|---|---|---|---|---|")
@@ -65,6 +70,18 @@ def main():
         print(f"| {run.name} | {nu_bar:.3g} | {problem.free_space:.3g} | {np.trapezoid(sd, y):.3f}, {sd.max():.3f} | "
               f"{nu_dem_wall:.3f}, {nu_model_wall:.3f} ({nu_dem_wall / nu_model_wall - 1:+.0%}) | {dh_close:.3g} | "
               f"{dh_close / problem.free_space:.2f} |")
+        sol = solve_steady(fitted, n_points=3)
+        c = fitted.slip_length
+        f_cell = 2 * fitted.q / (2 * c + fitted.q)
+        q_close = fitted.q * dh_close / problem.free_space
+        f_close = 2 * q_close / (2 * c + q_close)
+        walls.append(f"| {run.name} | {c:.3g} | {fitted.q:.3g}, {f_cell:.2f} | {q_close:.3g}, {f_close:.2f} | "
+                     f"{sol.wall_slip_work:.3g} | {sol.wall_loss:.3g} | {sol.wall_slip_work / sol.wall_loss:.2f} |")
+    print()
+    print("| run | slip length c/d | model cell: q, f | close packing: q, f | slip heating | wall loss | "
+          "heating / loss |")
+    print("|---|---|---|---|---|---|---|")
+    print("\n".join(walls))
 
 
 if __name__ == "__main__":

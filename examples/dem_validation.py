@@ -9,9 +9,10 @@ Usage::
         runs/set1/freefall --figures docs/figures/dem
 
 Prints markdown tables of the DEM against the model for every steady run, the fitted constants,
-the start-up rise times, and one line for each run that did not become steady; copies each run's
-compare.png (or series.png) to the figures folder as <run name>.png, and the series figure of a
-steady run as <run name>-series.png.
+the start-up rise times and the same in units of each side's steady mean velocity over g, and
+one line for each run that did not become steady; copies each run's compare.png (or series.png)
+to the figures folder as <run name>.png, and the series figure of a steady run as
+<run name>-series.png.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ def main():
     ap.add_argument("runs", nargs="+", help="output folders of grainflow dem")
     ap.add_argument("--figures", help="copy each run's figure here as <name>.png")
     args = ap.parse_args()
-    rows, fits, others, rises = [], [], [], []
+    rows, fits, others, rises, kinematic = [], [], [], [], []
     for run in map(Path, args.runs):
         ds = xr.open_dataset(run / "dem.nc")
         name = run.name
@@ -60,6 +61,14 @@ def main():
         if fit.get("rise_time_dem") is not None:
             rises.append(f"| {name} | {fit['rise_time_dem']:.3g} | {fit['rise_time_model']:.3g} | "
                          f"{fit['rise_time_model'] / fit['rise_time_dem'] - 1:+.1%} |")
+            # the kinematic scale of a rise from rest: the steady mean velocity over g, in sqrt(d/g)
+            # (U in sqrt(g h) times sqrt(h/d)); its own for each side
+            mean_u = {r["source"]: r["mean_velocity"] for _, r in tab.iterrows()}
+            scale = a["channel_width"] ** 0.5
+            u_dem = mean_u["DEM"] * scale
+            u_fit = next(v for k, v in mean_u.items() if "fitted" in k) * scale
+            kinematic.append(f"| {name} | {u_dem:.3g} | {fit['rise_time_dem'] / u_dem:.2f} | "
+                             f"{fit['rise_time_model'] / u_fit:.2f} |")
             if args.figures:
                 shutil.copy(run / "series.png", Path(args.figures) / f"{name}-series.png")
     print("| run | source | band (d) | plug fraction | slip U(0) | centre U(1/2) | mean U | wall P |")
@@ -73,6 +82,10 @@ def main():
     print("| run | DEM rise time (√(d/g)) | fitted model, same start | difference |")
     print("|---|---|---|---|")
     print("\n".join(rises))
+    print()
+    print("| run | DEM Ū_ss/g (√(d/g)) | DEM rise time / (Ū_ss/g) | fitted model rise time / (its Ū_ss/g) |")
+    print("|---|---|---|---|")
+    print("\n".join(kinematic))
     print()
     print("\n".join(others))
 
