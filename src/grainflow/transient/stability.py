@@ -123,7 +123,11 @@ def linear_stability(problem: ChannelProblem, points: int | None = None) -> Stab
     lam, vec = scipy.linalg.eig(jac, mass)
     finite = np.isfinite(lam) & (np.abs(lam) < 1e14)
     lam, vec = lam[finite], vec[:, finite]
-    order = np.argsort(-lam.real)
+    # slowest decay first; the two members of a complex pair share their real part (to round-off:
+    # compared at 10 significant digits), so ties are broken by the imaginary part, +Im first: the
+    # order (and the mode reported as the slowest) must not depend on which member LAPACK returns first
+    key = np.array([float(f"{v:.10g}") for v in -lam.real])
+    order = np.lexsort((-lam.imag, key))
     lam, vec = lam[order], vec[:, order]
     if problem.symmetric:
         # equal walls: the operator commutes with the reflection Y -> 1 - Y, so every mode is symmetric
