@@ -44,8 +44,11 @@ def test_radial_values_by_hand():
         close(CarnahanStarling().g0(phi), (1 - phi / 2) / (1 - phi) ** 3)
         close(LunSavage(0.64).g0(phi), (1 - phi / 0.64) ** (-2.5 * 0.64))
         close(SinclairJackson(0.63).g0(phi), 1 / (1 - (phi / 0.63) ** (1 / 3)))
+        # MFIX 21.3.2 rdf_mod.f MA_AHMADI (its constants), and the paper's (C2 = 4.5904, k = 0.67802)
         close(MaAhmadi().g0(phi),
-              1 + 4 * phi * (1 + 2.5 * phi + 4.5904 * phi**2 + 4.515439 * phi**3) / (1 - (phi / 0.64356) ** 3) ** 0.67802)
+              (1 + 2.5 * phi + 4.5094 * phi**2 + 4.515439 * phi**3) / (1 - (phi / 0.64356) ** 3) ** 0.678021)
+        close(MaAhmadi(constants="paper").g0(phi),
+              (1 + 2.5 * phi + 4.5904 * phi**2 + 4.515439 * phi**3) / (1 - (phi / 0.64356) ** 3) ** 0.67802)
         close(Henderson().g0(phi), (1 - 7 * phi / 16) / (1 - phi) ** 2)
     close(Torquato().g0(0.3), cs(0.3))
     close(Torquato(0.635).g0(0.55), cs(0.49) * (0.635 - 0.49) / (0.635 - 0.55))

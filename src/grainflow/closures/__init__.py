@@ -3,7 +3,8 @@ r"""Kinetic-theory closures of rapid granular flow (MFIX, OpenFOAM and SedFoam f
 Small immutable sub-models, one file per family: :mod:`.radial` (g0), :mod:`.pressure`,
 :mod:`.viscosity`, :mod:`.conductivity`, :mod:`.dissipation`, :mod:`.frictional`,
 :mod:`.garzo_dufty`, :mod:`.extended`, :mod:`.haff`, :mod:`.walls`; the bundle
-:class:`Closure` and the registry :func:`closure` / :func:`available` in :mod:`.bundle`.
+:class:`Closure` and the registry :func:`closure` / :func:`available` in :mod:`.bundle`;
+the wall-law registry :func:`wall_law` / :func:`available_wall_laws` in :mod:`.walls`.
 See ``docs/closures.md`` for the formulas, units, sources and conventions.
 
 >>> from grainflow.closures import Material, closure
@@ -14,7 +15,7 @@ See ``docs/closures.md`` for the formulas, units, sources and conventions.
 """
 
 from ._common import Material
-from .bundle import Closure, available, closure
+from .bundle import Closure, ZeroCoefficient, available, closure
 from .conductivity import (
     GidaspowConductivity,
     HrenyaSinclairConductivity,
@@ -32,15 +33,25 @@ from .garzo_dufty import (
     GarzoDuftyPressure,
     GarzoDuftyViscosity,
     c_star,
+    dufour_star,
 )
 from .haff import HaffConductivity, HaffDissipation, HaffGap, HaffPressure, HaffViscosity
 from .pressure import LunPressure, SyamlalRogersOBrienPressure
 from .radial import CarnahanStarling, Henderson, LunSavage, MaAhmadi, SinclairJackson, Torquato
 from .viscosity import GidaspowViscosity, HrenyaSinclairViscosity, LunBulkViscosity, LunViscosity, SyamlalViscosity
-from .walls import HaffNoSlip, HuiPartialSlip, JenkinsLougeWall, JohnsonJacksonWall
+from .walls import (
+    HaffNoSlip,
+    HuiPartialSlip,
+    JenkinsLougeWall,
+    JohnsonJacksonWall,
+    available_wall_laws,
+    li_benyahia_default_phip0,
+    wall_law,
+)
 
 __all__ = [
-    "Material", "Closure", "available", "closure", "c_star",
+    "Material", "Closure", "ZeroCoefficient", "available", "closure", "c_star", "dufour_star",
+    "wall_law", "available_wall_laws", "li_benyahia_default_phip0",
     "CarnahanStarling", "LunSavage", "SinclairJackson", "MaAhmadi", "Torquato", "Henderson",
     "LunPressure", "SyamlalRogersOBrienPressure",
     "LunViscosity", "LunBulkViscosity", "GidaspowViscosity", "SyamlalViscosity", "HrenyaSinclairViscosity",

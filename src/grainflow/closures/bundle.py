@@ -9,28 +9,50 @@ from ..validate import suggest
 from . import conductivity as _k, dissipation as _g, frictional as _f, pressure as _p, radial as _r, viscosity as _v
 from ._common import PowerOfTheta, dimension as _dimension
 from .extended import JenkinsExtendedDissipation
-from .garzo_dufty import GarzoDuftyConductivity, GarzoDuftyDissipation, GarzoDuftyPressure, GarzoDuftyViscosity
+from .garzo_dufty import (
+    GarzoDuftyConductivity,
+    GarzoDuftyDissipation,
+    GarzoDuftyDufour,
+    GarzoDuftyPressure,
+    GarzoDuftyViscosity,
+)
 from .haff import HaffConductivity, HaffDissipation, HaffGap, HaffPressure, HaffViscosity
 
-_ROLES = ("pressure", "viscosity", "conductivity", "dissipation")
+_ROLES = ("pressure", "viscosity", "conductivity", "dissipation", "dufour")
+
+
+@dataclass(frozen=True)
+class ZeroCoefficient(PowerOfTheta):
+    r"""A coefficient that is identically zero (the Dufour role of closures without one) [SI]."""
+
+    theta_power = 1.5
+    quantity = "dufour coefficient"
+    units = "kg m/s^3"
+
+    def _coefficient(self, phi, m, radial):
+        return 0.0 * phi
 
 
 @dataclass(frozen=True)
 class Closure:
-    r"""A complete kinetic-theory closure: g0, p, μ, κ, Γ and the frictional stress (immutable).
+    r"""A complete kinetic-theory closure: g0, p, μ, κ, μ_φ, Γ and the frictional stress (immutable).
 
     Every method takes (φ, Θ, material) and returns SI values; ``*_dphi``/``*_dtheta`` are
-    the partial derivatives (see :mod:`grainflow.closures._common`).
+    the partial derivatives (see :mod:`grainflow.closures._common`). The fluctuation-energy
+    balance these enter is (D/2)ρ_pφ DΘ/Dt = −∇·q + τ:∇u − p∇·u − Γ with the heat flux
+    q = −κ∇Θ − μ_φ∇φ; :meth:`dufour` is μ_φ, identically zero except for Garzó–Dufty.
 
     Parameters
     ----------
-    radial, pressure, viscosity, conductivity, dissipation, frictional
+    radial, pressure_model, viscosity_model, conductivity_model, dissipation_model, frictional
         The sub-models (see :func:`available`).
     dimension : int
         2 (disks) or 3 (spheres); every sub-model with a ``dimension`` must agree, and the
         spheres-only theories (Lun, Gidaspow, …) refuse 2.
     name : str
         The registry name, or "" for a hand-made bundle.
+    dufour_model : PowerOfTheta or None
+        The φ-gradient heat-flux coefficient μ_φ (None: zero).
     """
 
     radial: object
@@ -41,17 +63,20 @@ class Closure:
     frictional: object = _f.NoFriction()
     dimension: int = 3
     name: str = ""
+    dufour_model: PowerOfTheta | None = None
 
     def __post_init__(self):
         d = _dimension(self.dimension)
         object.__setattr__(self, "dimension", d)
+        if self.dufour_model is None:
+            object.__setattr__(self, "dufour_model", ZeroCoefficient())
         if not hasattr(self.radial, "_g0"):
             raise InputError("radial", "a radial distribution of grainflow.closures.radial", self.radial)
         for role in _ROLES:
             model = getattr(self, role + "_model")
             if not isinstance(model, PowerOfTheta):
                 raise InputError(role, "a grainflow.closures sub-model", model)
-            own = getattr(model, "dimension", 3)
+            own = d if isinstance(model, ZeroCoefficient) else getattr(model, "dimension", 3)
             if own != d:
                 raise InputError("dimension", f"{own}, the dimension of the {role} model {type(model).__name__}", d)
         if not hasattr(self.frictional, "pressure"):
@@ -97,6 +122,16 @@ class Closure:
 
     def conductivity_dtheta(self, phi, theta, material):
         return self._call("conductivity", "d_dtheta", phi, theta, material)
+
+    def dufour(self, phi, theta, material):
+        """φ-gradient heat-flux coefficient μ_φ, q = −κ∇Θ − μ_φ∇φ [kg m s⁻³] (zero unless Garzó–Dufty)."""
+        return self._call("dufour", "value", phi, theta, material)
+
+    def dufour_dphi(self, phi, theta, material):
+        return self._call("dufour", "d_dphi", phi, theta, material)
+
+    def dufour_dtheta(self, phi, theta, material):
+        return self._call("dufour", "d_dtheta", phi, theta, material)
 
     def dissipation(self, phi, theta, material):
         """Collisional dissipation [W m⁻³]."""
@@ -145,11 +180,12 @@ def _hrenya_sinclair(dimension=3, length=1.0, radial=None, frictional=None):
                    "hrenya-sinclair")
 
 
-def _garzo_dufty(dimension=3, radial=None, frictional=None):
+def _garzo_dufty(dimension=3, radial=None, frictional=None, dufour_form=None):
     d = _dimension(dimension)
     default = _r.CarnahanStarling() if d == 3 else _r.Henderson()
     return Closure(radial or default, GarzoDuftyPressure(d), GarzoDuftyViscosity(d), GarzoDuftyConductivity(d),
-                   GarzoDuftyDissipation(d), frictional or _f.NoFriction(), d, "garzo-dufty")
+                   GarzoDuftyDissipation(d), frictional or _f.NoFriction(), d, "garzo-dufty",
+                   GarzoDuftyDufour(d, dufour_form))
 
 
 def _extended(dimension=3, alpha=1.6, radial=None, frictional=None):

@@ -1,13 +1,38 @@
-r"""Frictional (enduring-contact) stresses of dense flow: p_f(φ) and μ_f.
+r"""Frictional (enduring-contact) stresses of dense flow: p_f(φ), dp_f/dφ, μ_f and the simple-shear stress.
 
-Sources: OpenFOAM ``kineticTheoryModels/frictionalStressModel/{JohnsonJackson/
-JohnsonJacksonFrictionalStress.C, Schaeffer/SchaefferFrictionalStress.C}`` (identical in
-OpenFOAM-dev twoPhaseEulerFoam and the ESI reactingTwoPhaseEulerFoam tree); MFIX
-``model/calc_mu_s.f`` (``FRICTION_SCHAEFFER``) and ``model/calc_p_star.f``.
+Sources: OpenFOAM v1912 ``kineticTheoryModels/frictionalStressModel/{JohnsonJackson/
+JohnsonJacksonFrictionalStress.C, JohnsonJacksonSchaeffer/JohnsonJacksonSchaefferFrictionalStress.C,
+Schaeffer/SchaefferFrictionalStress.C}`` (the same in the ``twoPhaseEulerFoam`` and the
+``reactingTwoPhaseEulerFoam`` trees of the v1912 tag); MFIX 21.3.2 ``model/calc_mu_s.f``
+(``FRICTION_SCHAEFFER``), ``model/solids_pressure_mod.f`` (``NEG_H``: a_ps = 10²⁵, b_ps = 10)
+and ``model/calc_p_star.f``.
 
-The strain-rate argument is √I_2D, the root of the second invariant of the deviatoric
-strain rate, √((tr D)²/3 − II(D)) in OpenFOAM's notation; in simple shear u(y),
-√I_2D = |du/dy|/2.
+Conventions (what a Newton solver gets)
+---------------------------------------
+* ``pressure(phi)`` p_f [Pa] and ``dpressure_dphi(phi)`` dp_f/dφ [Pa] (analytic).
+* ``viscosity(phi, strain_rate)`` μ_f [Pa s] of the stress τ_f = 2μ_f D, the *dynamic*
+  viscosity. OpenFOAM's ``nu`` is called with p_f/ρ and returns a kinematic ν_f; its
+  ``kineticTheoryModel.C`` multiplies by ρ in the stress, so μ_f = ρν_f is what is
+  returned here. ``strain_rate`` is √I_2D, the root of the second invariant of the
+  deviatoric strain rate, √((tr D)²/3 − II(D)) in OpenFOAM's notation (MFIX's
+  ``I2_devD_s`` is I_2D); in simple shear u(y), D_xy = γ̇/2 and √I_2D = |γ̇|/2.
+* ``shear_stress(phi, shear_rate)`` τ_f = μ_f γ̇ [Pa] for simple shear at the shear rate
+  γ̇ = du/dy [s⁻¹] (signed), and ``shear_stress_dphi``/``shear_stress_drate``.
+
+The factors, which differ between the codes:
+
+* Schaeffer (OpenFOAM ``Schaeffer``, MFIX ``FRICTION_SCHAEFFER``): μ_f = p_f sin ϕ/(2√I_2D),
+  OpenFOAM's ``0.5*pf*sin(phi)/sqrt(I2D)`` = MFIX's ``P_star Sin2_Phi/√(4 Sin2_Phi I2_devD_s)``;
+  in simple shear τ_f = p_f sin ϕ sign(γ̇), independent of |γ̇| (a Coulomb stress). MFIX
+  caps μ_f at 1000 P = 100 Pa s and OpenFOAM at ``maxNut`` (neither cap applied here).
+* Johnson–Jackson, OpenFOAM ``JohnsonJackson``: ν_f = ``dimensionedScalar("1/2", dimTime, 0.5)``
+  ·p_f/ρ·sin ϕ: a hard-coded 0.5 **second**, so μ_f = (0.5 s) p_f sin ϕ does not depend on
+  the shear rate and τ_f = (0.5 s) p_f sin ϕ γ̇ is *linear* in γ̇ (``viscosity_form="openfoam"``).
+* Johnson–Jackson with Schaeffer's viscosity, OpenFOAM ``JohnsonJacksonSchaeffer``:
+  μ_f = p_f sin ϕ/(2√I_2D), τ_f = p_f sin ϕ sign(γ̇) (``viscosity_form="coulomb"``; Johnson &
+  Jackson's own Coulomb yield).
+* OpenFOAM evaluates ν_f on walls with |∂u/∂n| in place of 2√I_2D (``snGrad``), the same
+  thing in simple shear.
 """
 
 from __future__ import annotations
@@ -32,6 +57,24 @@ def _rate(rate):
     return number("strain_rate", rate, NON_NEGATIVE)
 
 
+def _shear(rate):
+    return number("shear_rate", rate, Interval(-math.inf, math.inf, True, True))
+
+
+class _Coulomb:
+    """Simple-shear stress τ_f = p_f sin ϕ sign(γ̇) of a Schaeffer-type viscosity p_f sin ϕ/(2√I_2D)."""
+
+    def _coulomb_stress(self, phi, shear_rate):
+        return plain(np.asarray(self.pressure(phi)) * self.sin_friction * np.sign(np.asarray(_shear(shear_rate), dtype=float)))
+
+    def _coulomb_stress_dphi(self, phi, shear_rate):
+        return plain(np.asarray(self.dpressure_dphi(phi)) * self.sin_friction * np.sign(np.asarray(_shear(shear_rate), dtype=float)))
+
+    def _coulomb_stress_drate(self, phi, shear_rate):
+        """0 where γ̇ ≠ 0 (the jump at γ̇ = 0 is not a derivative)."""
+        return plain(0.0 * np.asarray(self.pressure(phi)) * np.asarray(_shear(shear_rate), dtype=float))
+
+
 @dataclass(frozen=True)
 class NoFriction:
     """No frictional stress: p_f = 0, μ_f = 0."""
@@ -47,9 +90,18 @@ class NoFriction:
     def viscosity(self, phi, strain_rate):
         return plain(0.0 * np.asarray(_phi(phi)) * np.asarray(_rate(strain_rate)))
 
+    def shear_stress(self, phi, shear_rate):
+        return plain(0.0 * np.asarray(_phi(phi)) * np.asarray(_shear(shear_rate)))
+
+    def shear_stress_dphi(self, phi, shear_rate):
+        return self.shear_stress(phi, shear_rate)
+
+    def shear_stress_drate(self, phi, shear_rate):
+        return self.shear_stress(phi, shear_rate)
+
 
 @dataclass(frozen=True)
-class JohnsonJacksonFriction:
+class JohnsonJacksonFriction(_Coulomb):
     r"""Johnson & Jackson (1987) frictional pressure, with OpenFOAM's viscosity or the Coulomb one.
 
     .. math::
@@ -63,10 +115,30 @@ class JohnsonJacksonFriction:
       ``dimensionedScalar(dimTime, 0.5)*pf*sin(phi_)``, a dimensional constant that makes
       μ_f independent of the shear rate;
     * ``"coulomb"``: μ_f = p_f sin ϕ/(2√I_2D), the frictional stress p_f sin ϕ of
-      Johnson & Jackson's Coulomb yield (the Schaeffer form, as in MFIX).
+      Johnson & Jackson's Coulomb yield: OpenFOAM v1912 ``JohnsonJacksonSchaeffer``
+      (``0.5*pf*sin(phi)/(sqrt(I2D) + SMALL)`` for φ > φ_min).
 
     Defaults are OpenFOAM's usual fluidised-bed values (Fr = 0.05 Pa, n = 2, p = 5,
-    ϕ = 28.5°, δ_min = 0.05, φ_min = 0.5, φ_max = 0.62).
+    ϕ = 28.5°, δ_min = 0.05, φ_min = 0.5, φ_max = 0.62). OpenFOAM takes φ_min
+    (``alphaMinFriction``) and φ_max (``alphaMax``) from the kinetic-theory dictionary; here
+    they are this model's own (keep φ_max equal to the radial model's).
+
+    Parameters
+    ----------
+    froude : float
+        Fr in (0, inf) [Pa].
+    n, p : float
+        The exponents, n in [1, 100], p in [0, 100].
+    friction_angle_degrees : float
+        ϕ in [0, 90) degrees.
+    phi_min, phi_max : float
+        φ_min in [0, 1), φ_max in (φ_min, 1].
+    delta_min : float
+        δ_min in (0, 1] (OpenFOAM ``alphaDeltaMin``).
+    viscosity_form : str
+        "openfoam" or "coulomb".
+    openfoam_time_scale : float
+        OpenFOAM's dimensional 0.5 [s] in (0, inf).
     """
 
     froude: float = 0.05
@@ -125,15 +197,50 @@ class JohnsonJacksonFriction:
         with np.errstate(divide="ignore", invalid="ignore"):
             return plain(np.where(pf > 0, pf * self.sin_friction / (2.0 * rate), 0.0))
 
+    def shear_stress(self, phi, shear_rate):
+        """τ_f [Pa] in simple shear: (0.5 s) p_f sin ϕ γ̇ ("openfoam") or p_f sin ϕ sign(γ̇) ("coulomb")."""
+        if self.viscosity_form == "coulomb":
+            return self._coulomb_stress(phi, shear_rate)
+        rate = np.asarray(_shear(shear_rate), dtype=float)
+        return plain(self.openfoam_time_scale * np.asarray(self.pressure(phi)) * self.sin_friction * rate)
+
+    def shear_stress_dphi(self, phi, shear_rate):
+        """∂τ_f/∂φ [Pa]."""
+        if self.viscosity_form == "coulomb":
+            return self._coulomb_stress_dphi(phi, shear_rate)
+        rate = np.asarray(_shear(shear_rate), dtype=float)
+        return plain(self.openfoam_time_scale * np.asarray(self.dpressure_dphi(phi)) * self.sin_friction * rate)
+
+    def shear_stress_drate(self, phi, shear_rate):
+        """∂τ_f/∂γ̇ [Pa s]: (0.5 s) p_f sin ϕ ("openfoam"), 0 ("coulomb", γ̇ ≠ 0)."""
+        if self.viscosity_form == "coulomb":
+            return self._coulomb_stress_drate(phi, shear_rate)
+        rate = np.asarray(_shear(shear_rate), dtype=float)
+        return plain(self.openfoam_time_scale * np.asarray(self.pressure(phi)) * self.sin_friction + 0.0 * rate)
+
 
 @dataclass(frozen=True)
-class SchaefferFriction:
+class SchaefferFriction(_Coulomb):
     r"""Schaeffer (1987): p_f = A max(φ − φ_min, 0)^10, μ_f = p_f sin ϕ/(2√I_2D).
 
-    OpenFOAM ``SchaefferFrictionalStress.C``: A = 10²⁴ Pa (its ``frictionalPressurePrime``
-    is 10²⁵ (φ − φ_min)⁹, the derivative) and ``nu = 0.5*pf*sin(phi)/sqrt(I2D)`` for
-    φ > φ_min. MFIX ``calc_p_star.f``/``FRICTION_SCHAEFFER`` use the same 10²⁴ Pa
-    (10²⁵ dyn cm⁻² in CGS) with φ_min the packing 1 − EP_STAR.
+    OpenFOAM v1912 ``SchaefferFrictionalStress.C``: A = 10²⁴ Pa (its
+    ``frictionalPressurePrime`` is 10²⁵ (φ − φ_min)⁹, the derivative) and
+    ``nu = 0.5*pf*sin(phi)/(sqrt(I2D) + SMALL)`` for φ > φ_min. MFIX 21.3.2
+    ``solids_pressure_mod.f`` ``NEG_H`` (``to_SI*a_ps*max(0, EP_g_blend_end − EP_g)**b_ps``,
+    a_ps = 10²⁵ dyn cm⁻² = 10²⁴ Pa, b_ps = 10) and ``calc_mu_s.f`` ``FRICTION_SCHAEFFER``
+    (μ_f = P* sin²ϕ/√(4 sin²ϕ I_2D) = P* sin ϕ/(2√I_2D)), φ_min = 1 − EP_g_blend_end (the
+    packing). In simple shear τ_f = p_f sin ϕ sign(γ̇).
+
+    Parameters
+    ----------
+    friction_angle_degrees : float
+        ϕ in [0, 90) degrees.
+    phi_min : float
+        φ_min in [0, 1).
+    coefficient : float
+        A in (0, inf) [Pa] (10²⁴).
+    exponent : float
+        The power in [1, 100] (10).
     """
 
     friction_angle_degrees: float = 28.5
@@ -162,10 +269,21 @@ class SchaefferFriction:
         return plain(self.coefficient * self.exponent * np.maximum(phi - self.phi_min, 0.0) ** (self.exponent - 1.0))
 
     def viscosity(self, phi, strain_rate):
+        """μ_f = p_f sin ϕ/(2√I_2D) [Pa s] (0 where p_f = 0)."""
         pf = np.asarray(self.pressure(phi))
         rate = np.asarray(_rate(strain_rate), dtype=float)
         with np.errstate(divide="ignore", invalid="ignore"):
             return plain(np.where(pf > 0, pf * self.sin_friction / (2.0 * rate), 0.0))
+
+    def shear_stress(self, phi, shear_rate):
+        """τ_f = p_f sin ϕ sign(γ̇) [Pa] in simple shear."""
+        return self._coulomb_stress(phi, shear_rate)
+
+    def shear_stress_dphi(self, phi, shear_rate):
+        return self._coulomb_stress_dphi(phi, shear_rate)
+
+    def shear_stress_drate(self, phi, shear_rate):
+        return self._coulomb_stress_drate(phi, shear_rate)
 
 
 FRICTIONAL_MODELS = {"none": NoFriction, "johnson-jackson": JohnsonJacksonFriction, "schaeffer": SchaefferFriction}

@@ -6,12 +6,11 @@ at φ = 1). ``g0(phi)`` and ``dg0_dphi(phi)`` refuse φ outside [0, φ_max). The
 ``_g0``/``_dg0`` accept complex φ (for the complex-step derivatives of the transport
 coefficients) and skip the checks.
 
-Sources: OpenFOAM ``kineticTheoryModels/radialModel/{CarnahanStarling,LunSavage,
-SinclairJackson}/*Radial.C`` (OpenFOAM-dev twoPhaseEulerFoam, identical in the ESI
-``src/phaseSystemModels/reactingEulerFoam/reactingTwoPhaseEulerFoam/
-twoPhaseCompressibleTurbulenceModels`` tree of v1912 and later); MFIX ``model/rdf_mod.f``
-(``G_0CS``, ``DG_0DNU``); SedFoam ``solver/kineticTheoryModels/radialModel/Torquato/
-TorquatoRadial.C``.
+Sources: OpenFOAM v1912 ``kineticTheoryModels/radialModel/{CarnahanStarling,LunSavage,
+SinclairJackson}/*Radial.C`` (the same in its ``applications/solvers/multiphase/
+twoPhaseEulerFoam`` and ``src/phaseSystemModels/reactingEulerFoam/reactingTwoPhaseEulerFoam``
+trees); MFIX 21.3.2 ``model/rdf_mod.f`` (``G_0``, ``G_0AVG``, ``DG_0DNU``: Carnahan–Starling,
+Ma–Ahmadi); SedFoam ``solver/kineticTheoryModels/radialModel/Torquato/TorquatoRadial.C``.
 """
 
 from __future__ import annotations
@@ -20,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..validate import Interval, real
+from ..validate import Interval, choice, real
 from ._common import plain, solid_fraction
 
 _PACKING = Interval(0.0, 1.0, lo_open=True)
@@ -46,8 +45,9 @@ class _Radial:
 class CarnahanStarling(_Radial):
     r"""Carnahan & Starling (1969): g0 = (1 − φ/2)/(1 − φ)³, g0′ = (5/2 − φ)/(1 − φ)⁴.
 
-    MFIX ``rdf_mod.f`` ``G_0CS`` and ``DG_0DNU``; OpenFOAM ``CarnahanStarlingRadial.C``
-    (which writes g0 = 1/(1 − φ) + 3φ/(2(1 − φ)²) + φ²/(2(1 − φ)³), the same function).
+    MFIX 21.3.2 ``rdf_mod.f`` (``G_0`` case ``CARNAHAN_STARLING``, ``DG_0DNU``); OpenFOAM
+    v1912 ``CarnahanStarlingRadial.C`` (which writes g0 = 1/(1 − φ) + 3φ/(2(1 − φ)²) +
+    φ²/(2(1 − φ)³) and g0′ = 2.5/(1 − φ)² + 4φ/(1 − φ)³ + 1.5φ²/(1 − φ)⁴, the same functions).
     It has no packing limit: ``phi_max`` (default 1, its pole) only caps the admitted φ.
     """
 
@@ -65,8 +65,8 @@ class CarnahanStarling(_Radial):
 class LunSavage(_Radial):
     r"""Lun & Savage (1986): g0 = (1 − φ/φ_max)^(−2.5 φ_max), g0′ = 2.5 (1 − φ/φ_max)^(−2.5 φ_max − 1).
 
-    OpenFOAM ``LunSavageRadial.C`` (``g0``, ``g0prime``). Default φ_max = 0.64 (MFIX's
-    EP_STAR = 0.36; OpenFOAM reads ``alphaMax`` from the case).
+    OpenFOAM v1912 ``LunSavageRadial.C`` (``pow(1 - alpha/alphaMax, -2.5*alphaMax)``,
+    ``g0prime``). Default φ_max = 0.64 (OpenFOAM reads ``alphaMax`` from the case).
     """
 
     phi_max: float = 0.64
@@ -83,10 +83,11 @@ class LunSavage(_Radial):
 class SinclairJackson(_Radial):
     r"""Sinclair & Jackson (1989): g0 = 1/(1 − (φ/φ_max)^(1/3)).
 
-    g0′ = 1/(3 φ_max (x − x²)²) with x = (φ/φ_max)^(1/3), as OpenFOAM
+    g0′ = 1/(3 φ_max (x − x²)²) with x = (φ/φ_max)^(1/3), as OpenFOAM v1912
     ``SinclairJacksonRadial.C`` ``g0prime`` writes it. OpenFOAM evaluates g0 at
-    min(φ, alphaMinFriction); this class does not cap (the frictional model is separate).
-    Note g0(0) = 1 but g0′ → ∞ as φ → 0 (the cube root).
+    min(φ, alphaMinFriction) and g0′ at min(max(φ, 10⁻³), alphaMinFriction); this class
+    does neither (the frictional model is separate). Note g0(0) = 1 but g0′ → ∞ as φ → 0
+    (the cube root).
     """
 
     phi_max: float = 0.64
@@ -101,33 +102,50 @@ class SinclairJackson(_Radial):
             return (1.0 / (3.0 * self.phi_max)) / (x - x * x) ** 2
 
 
+#: Ma & Ahmadi's constants (C1, C2, C3, power): MFIX 21.3.2 rdf_mod.f, and the paper's
+_MA_AHMADI = {"mfix": (2.5, 4.5094, 4.515439, 0.678021), "paper": (2.5, 4.5904, 4.515439, 0.67802)}
+
+
 @dataclass(frozen=True)
 class MaAhmadi(_Radial):
-    r"""Ma & Ahmadi (1986): g0 = 1 + 4φ (1 + 2.5φ + 4.5904φ² + 4.515439φ³)/(1 − (φ/φ_max)³)^0.67802.
+    r"""Ma & Ahmadi (1986): g0 = (1 + C1φ + C2φ² + C3φ³)/(1 − (φ/φ_max)³)^k [-].
 
-    The constants are those of the MFIX-family code ``chi_ma`` (module DSMC, a Fortran
-    MFIX derivative) and of the FHD ``g0_Ma_Ahmadi`` (C1 = 2.5, C2 = 4.5904,
-    C3 = 4.515439, CPOW = 0.67802); both cap φ at 0.643 and g0 at 1000 (or 500). The
-    paper's packing is 0.64356 (default here); no cap on g0 is applied.
+    MFIX 21.3.2 ``model/rdf_mod.f`` (``G_0``/``G_0AVG`` case ``MA_AHMADI`` and its
+    derivative ``DG_0DNU``): C1 = 2.5, C2 = 4.5094, C3 = 4.515439, k = 0.678021,
+    φ_max = ``EPSmx`` = 0.64356 (``constants="mfix"``, the default). Ma & Ahmadi's
+    published fit (J. Chem. Phys. 84, 3449) has C2 = 4.5904 and k = 0.67802
+    (``constants="paper"``): with it p/(ρ_pφΘ) = 1 + 4φg0 reproduces the hard-sphere virial
+    coefficients B2–B4 (4, 10, 18.36), so MFIX's 4.5094 reads as a transposition of 4.5904
+    (0.08φ², 1 % of g0 at φ = 0.4). MFIX evaluates g0 at min(φ, 0.643) (a cap, so g0 stays
+    finite); no cap is applied here (φ ≥ φ_max is refused). φ_max is settable.
+    g0′ is the analytic derivative (MFIX's ``DG_0DNU`` is the same expression with its constants).
+    (The DSMC/FHD codes that write "1 + 4φ(…)/(…)" return the compressibility factor
+    p/(nkT) − 1 + 1, not g0.)
     """
 
     phi_max: float = 0.64356
+    constants: str = "mfix"
     name = "ma-ahmadi"
 
+    def __post_init__(self):
+        super().__post_init__()
+        object.__setattr__(self, "constants", choice("constants", self.constants, tuple(_MA_AHMADI)))
+
     def _parts(self, phi):
-        poly = 1.0 + 2.5 * phi + 4.5904 * phi**2 + 4.515439 * phi**3
-        dpoly = 2.5 + 2.0 * 4.5904 * phi + 3.0 * 4.515439 * phi**2
+        c1, c2, c3, k = _MA_AHMADI[self.constants]
+        poly = 1.0 + c1 * phi + c2 * phi**2 + c3 * phi**3
+        dpoly = c1 + 2.0 * c2 * phi + 3.0 * c3 * phi**2
         base = 1.0 - (phi / self.phi_max) ** 3
         dbase = -3.0 * phi**2 / self.phi_max**3
-        return poly, dpoly, base, dbase
+        return poly, dpoly, base, dbase, k
 
     def _g0(self, phi):
-        poly, _, base, _ = self._parts(phi)
-        return 1.0 + 4.0 * phi * poly / base**0.67802
+        poly, _, base, _, k = self._parts(phi)
+        return poly / base**k
 
     def _dg0(self, phi):
-        poly, dpoly, base, dbase = self._parts(phi)
-        return 4.0 * ((poly + phi * dpoly) / base**0.67802 - 0.67802 * phi * poly * dbase / base**1.67802)
+        poly, dpoly, base, dbase, k = self._parts(phi)
+        return dpoly / base**k - k * poly * dbase / base ** (k + 1.0)
 
 
 @dataclass(frozen=True)
