@@ -72,6 +72,9 @@ class Closure:
             object.__setattr__(self, "dufour_model", ZeroCoefficient())
         if not hasattr(self.radial, "_g0"):
             raise InputError("radial", "a radial distribution of grainflow.closures.radial", self.radial)
+        if getattr(self.radial, "dimension", 3) != d:
+            allowed = "a disk g0 (Henderson, HaffGap(2))" if d == 2 else "a sphere g0 (not Henderson's disks)"
+            raise InputError("radial", f"{allowed} for dimension {d}", type(self.radial).__name__)
         for role in _ROLES:
             model = getattr(self, role + "_model")
             if not isinstance(model, PowerOfTheta):

@@ -2,7 +2,9 @@ r"""Radial distribution functions at contact, g0(φ), and their derivatives g0�
 
 Every model is a frozen dataclass with ``phi_max``, the solid fraction where it diverges
 (or, for Carnahan–Starling and Henderson, the cap of the admitted range: their poles are
-at φ = 1). ``g0(phi)`` and ``dg0_dphi(phi)`` refuse φ outside [0, φ_max). The private
+at φ = 1), settable for every model, and ``dimension``, the grains it is for (3 for the
+sphere laws, 2 for Henderson's disks; a :class:`~.bundle.Closure` refuses a g0 of the
+other dimension). ``g0(phi)`` and ``dg0_dphi(phi)`` refuse φ outside [0, φ_max). The private
 ``_g0``/``_dg0`` accept complex φ (for the complex-step derivatives of the transport
 coefficients) and skip the checks.
 
@@ -28,6 +30,8 @@ _PACKING = Interval(0.0, 1.0, lo_open=True)
 class _Radial:
     phi_max: float = 1.0
     name: str = ""
+    #: the grains' dimension this g0 is for (spheres; Henderson's is for disks)
+    dimension = 3
 
     def __post_init__(self):
         object.__setattr__(self, "phi_max", real("phi_max", self.phi_max, _PACKING))
@@ -190,6 +194,7 @@ class Henderson(_Radial):
 
     phi_max: float = 1.0
     name = "henderson"
+    dimension = 2
 
     def _g0(self, phi):
         return (1.0 - 7.0 * phi / 16.0) / (1.0 - phi) ** 2
