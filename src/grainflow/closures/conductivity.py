@@ -1,9 +1,10 @@
 r"""Conductivity κ(φ, Θ) of granular temperature [kg m⁻¹ s⁻¹]: q = −κ ∇Θ.
 
 With the balance (3/2) ρ_p φ DΘ/Dt = −∇·q + … of MFIX and OpenFOAM, κ∇Θ is a heat flux
-[W m⁻²]. Sources: MFIX ``model/calc_mu_s.f`` (``GT_PDE_LUN``: ``Kth``, ``Kth_s``);
-OpenFOAM ``kineticTheoryModels/conductivityModel/{Gidaspow,Syamlal,HrenyaSinclair}/
-*Conductivity.C`` (``kappa``, which already contains ρ_p).
+[W m⁻²]. Sources (checked against): MFIX 21.3.2 ``model/calc_mu_s.f`` (``GT_PDE_LUN``:
+``Kth``, ``Kth_s``); OpenFOAM v1912 (tag ``OpenFOAM-v1912.200626``)
+``kineticTheoryModels/conductivityModel/{Gidaspow,Syamlal,HrenyaSinclair}/*Conductivity.C``
+(``kappa``, which already contains ρ_p).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ SQRT_PI = math.sqrt(math.pi)
 
 @dataclass(frozen=True)
 class LunConductivity(PowerOfTheta):
-    r"""Lun et al. (1984) as MFIX ``GT_PDE_LUN`` [kg m⁻¹ s⁻¹].
+    r"""Lun et al. (1984) as MFIX 21.3.2 ``calc_mu_s.f`` ``GT_PDE_LUN`` (``Kth``, ``Kth_s``) [kg m⁻¹ s⁻¹].
 
     .. math::
 
@@ -28,7 +29,7 @@ class LunConductivity(PowerOfTheta):
         κ = \frac{κ_0}{g_0}\Big[(1 + \tfrac{12}{5} η φ g_0)(1 + \tfrac{12}{5} η^2 (4η − 3) φ g_0)
             + \tfrac{64}{25π}(41 − 33η)(η φ g_0)^2\Big].
 
-    As φ → 0 with e = 1, κ → (75/384) ρ_p d √(πΘ).
+    As φ → 0 with e = 1, κ → (75/384) ρ_p d √(πΘ), the Chapman–Enskog (75/64)√(T/(πm)) m/σ².
     """
 
     theta_power = 0.5
@@ -46,7 +47,7 @@ class LunConductivity(PowerOfTheta):
 
 @dataclass(frozen=True)
 class GidaspowConductivity(PowerOfTheta):
-    r"""Gidaspow (1994) as OpenFOAM ``GidaspowConductivity.C`` [kg m⁻¹ s⁻¹].
+    r"""Gidaspow (1994) as OpenFOAM v1912 ``GidaspowConductivity.C`` (``kappa``) [kg m⁻¹ s⁻¹].
 
     .. math::
 
@@ -70,7 +71,7 @@ class GidaspowConductivity(PowerOfTheta):
 
 @dataclass(frozen=True)
 class SyamlalConductivity(PowerOfTheta):
-    r"""Syamlal et al. (1993) as OpenFOAM ``SyamlalConductivity.C`` [kg m⁻¹ s⁻¹].
+    r"""Syamlal et al. (1993) as OpenFOAM v1912 ``SyamlalConductivity.C`` (``kappa``) [kg m⁻¹ s⁻¹].
 
     .. math::
 
@@ -95,7 +96,7 @@ class SyamlalConductivity(PowerOfTheta):
 
 @dataclass(frozen=True)
 class HrenyaSinclairConductivity(PowerOfTheta):
-    r"""Hrenya & Sinclair (1997) as OpenFOAM ``HrenyaSinclairConductivity.C`` [kg m⁻¹ s⁻¹].
+    r"""Hrenya & Sinclair (1997) as OpenFOAM v1912 ``HrenyaSinclairConductivity.C`` (``kappa``) [kg m⁻¹ s⁻¹].
 
     With λ = 1 + d/(6√2(φ + 10⁻⁵)L) and D_e = 49/16 − 33e/16:
 
@@ -105,6 +106,11 @@ class HrenyaSinclairConductivity(PowerOfTheta):
             + \tfrac98\sqrt{π} g_0\tfrac14(1+e)^2(2e−1)φ^2/D_e
             + \tfrac{15}{16}\sqrt{π}φ(\tfrac12 e^2 + \tfrac14 e − \tfrac34 + λ)/(D_e λ)
             + \tfrac{25}{64}\sqrt{π}/((1+e) D_e λ g_0)\Big].
+
+    Parameters
+    ----------
+    length : float
+        L in (0, inf) [m] (OpenFOAM's ``L_``).
     """
 
     length: float = 1.0

@@ -1,9 +1,11 @@
 r"""Collisional dissipation rate Γ(φ, Θ) [W m⁻³] of granular temperature.
 
-Sources: OpenFOAM ``kineticTheoryModel.C`` (``gammaCoeff``, times Θ); MFIX
-``model/source_granular_energy.f`` (``S4_lhs``, times Θ) for Lun; MFIX
+Sources (checked against): OpenFOAM v1912 (tag ``OpenFOAM-v1912.200626``)
+``kineticTheoryModels/kineticTheoryModel/kineticTheoryModel.C`` (``gammaCoeff``, times Θ);
+MFIX 21.3.2 ``model/source_granular_energy.f`` (``S4_lhs``, times Θ) for Lun; MFIX 21.3.2
 ``model/kintheory_mod.f`` (``CALC_GD_99_ENERGY_DISSIPATION_SS``) for Garzó–Dufty; SedFoam
-``kineticTheoryModel.C`` for the extended theory (see :mod:`.extended`).
+``solver/kineticTheoryModels/kineticTheoryModel/kineticTheoryModel.C`` for the extended
+theory (see :mod:`.extended`).
 """
 
 from __future__ import annotations
@@ -22,9 +24,10 @@ SQRT_PI = math.sqrt(math.pi)
 class LunDissipation(PowerOfTheta):
     r"""Lun et al. (1984): Γ = 12 (1 − e²) φ² g0 ρ_p Θ^(3/2)/(d √π) [W m⁻³].
 
-    OpenFOAM ``gammaCoeff = 12.0*(1.0 - sqr(e_))*max(sqr(alpha), residualAlpha_)*rho*gs0_*
-    (1.0/da)*ThetaSqrt/sqrtPi`` (times Θ; the residualAlpha floor is not applied here);
-    MFIX ``S4_lhs = (48/√π) Eta (1 − Eta) ROP_s SUM_EpsGo √Θ/D_p`` (48η(1 − η) = 12(1 − e²)).
+    OpenFOAM v1912 ``kineticTheoryModel.C``: ``gammaCoeff = 12*(1 - sqr(e_))*max(sqr(alpha),
+    residualAlpha_)*rho*gs0_*(1.0/da)*ThetaSqrt/sqrtPi`` (times Θ; the residualAlpha floor
+    is not applied here); MFIX 21.3.2 ``source_granular_energy.f``
+    ``S4_lhs = (48/√π) ETA (1 − ETA) ROP_S SUM_EpsGo √Θ/D_P`` (48η(1 − η) = 12(1 − e²)).
     """
 
     theta_power = 1.5

@@ -1,7 +1,8 @@
 r"""Jenkins' extended kinetic theory: dissipation over a correlation length L ≥ d.
 
 SedFoam ``solver/kineticTheoryModels/kineticTheoryModel/kineticTheoryModel.C``
-(``extended_``, "extended kinetic theory Jenkins (2007)"):
+(``extended_``, "extended kinetic theory Jenkins (2007)"; read at SedFoam/sedfoam commit
+0073c615; neither MFIX nor OpenFOAM v1912 has it):
 
 .. math::
 

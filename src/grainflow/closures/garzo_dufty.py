@@ -244,8 +244,8 @@ class GarzoDuftyDufour(_GD):
       and the χ(r ± σ/2) expansion gives 1 + ½φ∂lnχ/∂φ); MFIX's own (p*/3 + ⅔φ(1 + e)(χ + φχ′))c*
       term is of this form. The two differ by φχ′(1 − 1/χ) in those factors.
 
-    MFIX takes χ′ from Carnahan–Starling (``DG_0DNU``) whatever g0 is; here χ′ is the radial
-    model's own. Diverges as 1/φ at φ → 0 (μ* stays finite): infinite at φ = 0.
+    MFIX takes χ′ from ``DG_0DNU`` (Carnahan–Starling or Ma–Ahmadi, its ``RDF_TYPE``); here
+    χ′ is the radial model's own. Diverges as 1/φ at φ → 0 (μ* stays finite): infinite at φ = 0.
     """
 
     dimension: int = 3

@@ -2,10 +2,11 @@ r"""Shear viscosity μ(φ, Θ) [Pa s] of the whole stress τ = 2 μ S (and Lun's
 
 OpenFOAM's ``viscosityModel::nu`` returns μ/ρ_p; OpenFOAM's ``kineticTheoryModel.C``
 builds the stress as ``rho*(2.0*nut_*D + ...)``, so μ = ρ_p ν is what it uses, and what is
-returned here. Sources: OpenFOAM ``kineticTheoryModels/viscosityModel/{Gidaspow,Syamlal,
-HrenyaSinclair}/*Viscosity.C``; MFIX ``model/calc_mu_s.f`` (``GT_PDE_LUN``) and
-``model/constant_mod.f`` (``ALPHA = 1.6d0``). OpenFOAM has no Lun viscosity, MFIX no
-Gidaspow, Syamlal or Hrenya–Sinclair one in its PDE kinetic theories.
+returned here. Sources (checked against): OpenFOAM v1912 (tag ``OpenFOAM-v1912.200626``)
+``kineticTheoryModels/viscosityModel/{Gidaspow,Syamlal,HrenyaSinclair}/*Viscosity.C``
+(``nu``); MFIX 21.3.2 ``model/calc_mu_s.f`` (``GT_PDE_LUN``) and ``model/constant_mod.f``
+(``ALPHA = 1.6d0``). OpenFOAM has no Lun viscosity, MFIX no Gidaspow, Syamlal or
+Hrenya–Sinclair one in its PDE kinetic theories.
 """
 
 from __future__ import annotations
@@ -30,9 +31,16 @@ class LunViscosity(PowerOfTheta):
         μ = \frac{2 + α}{3}\left[\frac{μ_0}{η(2 − η) g_0}(1 + 1.6 η φ g_0)
             (1 + 1.6 η (3η − 2) φ g_0) + 0.6 η μ_b\right].
 
-    α = 1.6 is MFIX's default (``constant_mod.f``); α = 1 drops the factor (2 + α)/3, the
-    form of the paper. Granular flow only (MFIX's ``Mu_star = Mu_s_v`` branch: no gas).
-    As φ → 0, μ → ((2 + α)/3) μ_0/(η(2 − η)).
+    MFIX 21.3.2 ``calc_mu_s.f`` ``GT_PDE_LUN`` (``Mu_s_v``, ``Mu_b_v``, shear viscosity
+    with ``ALPHA``). α = 1.6 is MFIX's default (``constant_mod.f``); α = 1 drops the factor
+    (2 + α)/3, the form of the paper. Granular flow only (MFIX's ``Mu_star = Mu_s_v``
+    branch: no gas). As φ → 0, μ → ((2 + α)/3) μ_0/(η(2 − η)); at e = 1, α = 1 that is the
+    Chapman–Enskog (5/16)√(mT/π)/σ².
+
+    Parameters
+    ----------
+    alpha : float
+        MFIX's α in [0, 10] (1.6; 1 for the paper's form).
     """
 
     alpha: float = 1.6
@@ -56,7 +64,7 @@ class LunViscosity(PowerOfTheta):
 class LunBulkViscosity(PowerOfTheta):
     r"""Bulk viscosity λ = (4/3) ρ_p d φ² g0 (1 + e) √(Θ/π) [Pa s] (Lun et al. 1984, p. 45).
 
-    OpenFOAM ``kineticTheoryModel.C``: ``lambda_ = (4.0/3.0)*sqr(alpha)*da*gs0_*(1.0 + e_)*
+    OpenFOAM v1912 ``kineticTheoryModel.C``: ``lambda_ = (4.0/3.0)*sqr(alpha)*da*gs0_*(1 + e_)*
     ThetaSqrt/sqrtPi`` (times ρ_p in the stress). It equals MFIX's η μ_b of ``GT_PDE_LUN``.
     Not needed in a channel (∇·u = 0); here for completeness.
     """
@@ -71,7 +79,7 @@ class LunBulkViscosity(PowerOfTheta):
 
 @dataclass(frozen=True)
 class GidaspowViscosity(PowerOfTheta):
-    r"""Gidaspow (1994) as OpenFOAM ``GidaspowViscosity.C`` [Pa s].
+    r"""Gidaspow (1994) as OpenFOAM v1912 ``GidaspowViscosity.C`` (``nu`` × ρ_p) [Pa s].
 
     .. math::
 
@@ -97,7 +105,7 @@ class GidaspowViscosity(PowerOfTheta):
 
 @dataclass(frozen=True)
 class SyamlalViscosity(PowerOfTheta):
-    r"""Syamlal, Rogers & O'Brien (1993) as OpenFOAM ``SyamlalViscosity.C`` [Pa s].
+    r"""Syamlal, Rogers & O'Brien (1993) as OpenFOAM v1912 ``SyamlalViscosity.C`` (``nu`` × ρ_p) [Pa s].
 
     .. math::
 
@@ -127,9 +135,10 @@ def hrenya_sinclair_lambda(phi, diameter, length):
 
 @dataclass(frozen=True)
 class HrenyaSinclairViscosity(PowerOfTheta):
-    r"""Hrenya & Sinclair (1997) as OpenFOAM ``HrenyaSinclairViscosity.C`` [Pa s].
+    r"""Hrenya & Sinclair (1997) as OpenFOAM v1912 ``HrenyaSinclairViscosity.C`` (``nu`` × ρ_p) [Pa s].
 
-    With λ = 1 + d/(6√2(φ + 10⁻⁵)L), L a macroscopic length (the channel width) [m]:
+    With λ = 1 + d/(6√2(φ + 10⁻⁵)L), L a macroscopic length (the channel width) [m]
+    (OpenFOAM's ``L_``, read from ``HrenyaSinclairCoeffs``):
 
     .. math::
 
@@ -137,6 +146,11 @@ class HrenyaSinclairViscosity(PowerOfTheta):
             + \tfrac1{15}\sqrt{π} g_0(1+e)(3e−1)φ^2/(3−e)
             + \tfrac16\sqrt{π} φ (λ/2 + (3e−1)/4)/((3−e)λ/2)
             + \tfrac{10}{96}\sqrt{π}/((1+e)(3−e) g_0 λ/2)\Big].
+
+    Parameters
+    ----------
+    length : float
+        L in (0, inf) [m].
     """
 
     length: float = 1.0
