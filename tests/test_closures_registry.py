@@ -193,3 +193,23 @@ def test_frictional_below_onset_and_none():
         SchaefferFriction().shear_stress(0.55, float("nan"))
     c = closure("lun", frictional=SchaefferFriction())
     assert c.frictional_pressure(0.55) == SchaefferFriction().pressure(0.55)
+
+
+def test_bundle_frictional_roles_for_newton():
+    jj = JohnsonJacksonFriction()
+    c = closure("garzo-dufty", frictional=jj)
+    for phi in (0.45, 0.55, 0.6):
+        assert c.frictional_pressure(phi) == jj.pressure(phi)
+        assert c.frictional_pressure_dphi(phi) == jj.dpressure_dphi(phi)
+        assert c.frictional_shear_stress(phi, 2.0) == pytest.approx(c.frictional_viscosity(phi, 1.0) * 2.0, rel=1e-13)
+        assert c.frictional_shear_stress_drate(phi, 2.0) == jj.shear_stress_drate(phi, 2.0)
+        assert c.frictional_shear_stress_dphi(phi, 2.0) == jj.shear_stress_dphi(phi, 2.0)
+    with pytest.raises(InputError, match="frictional"):
+        closure("lun", frictional=object())
+
+
+def test_dufour_is_infinite_at_zero_solid_fraction():
+    c = closure("garzo-dufty", dimension=2)
+    assert c.dufour(0.0, 0.01, M) == math.inf
+    out = c.dufour(np.array([0.0, 0.2]), 0.01, M)
+    assert out[0] == math.inf and np.isfinite(out[1])

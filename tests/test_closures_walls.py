@@ -75,6 +75,17 @@ def test_registry_refuses():
         wall_law("johnson-jackson").shear_stress(0.3, 0.01, -0.1, M, closure("lun"))
 
 
+def test_packing_of_the_johnson_jackson_factor():
+    c, phi, th, u = closure("lun"), 0.3, 0.01, 0.1
+    a = wall_law("johnson-jackson", specularity=0.2).shear_stress(phi, th, u, M, c)      # CS: phi_max = 1
+    b = wall_law("johnson-jackson", specularity=0.2, packing=0.63).shear_stress(phi, th, u, M, c)
+    assert b == pytest.approx(a / 0.63, rel=1e-12)
+    lb = wall_law("li-benyahia", packing=0.6)
+    check_derivatives(lb, c, [(0.3, 0.01, 0.02)])
+    with pytest.raises(InputError, match=r"packing must be .*\(0, 1\]"):
+        wall_law("johnson-jackson", packing=0.0)
+
+
 def test_each_wall_may_differ():
     c = closure("lun")
     bottom, top = wall_law("johnson-jackson", specularity=0.05), wall_law("jenkins-louge", wall_friction=0.4)

@@ -82,7 +82,7 @@ class Closure:
             own = d if isinstance(model, ZeroCoefficient) else getattr(model, "dimension", 3)
             if own != d:
                 raise InputError("dimension", f"{own}, the dimension of the {role} model {type(model).__name__}", d)
-        if not hasattr(self.frictional, "pressure"):
+        if not all(hasattr(self.frictional, a) for a in ("pressure", "dpressure_dphi", "viscosity", "shear_stress")):
             raise InputError("frictional", "a frictional model of grainflow.closures.frictional", self.frictional)
 
     @property
@@ -147,10 +147,26 @@ class Closure:
         return self._call("dissipation", "d_dtheta", phi, theta, material)
 
     def frictional_pressure(self, phi):
+        """p_f(φ) [Pa] of the frictional model (see :mod:`grainflow.closures.frictional`)."""
         return self.frictional.pressure(phi)
 
+    def frictional_pressure_dphi(self, phi):
+        """dp_f/dφ [Pa]."""
+        return self.frictional.dpressure_dphi(phi)
+
     def frictional_viscosity(self, phi, strain_rate):
+        """μ_f [Pa s] at √I_2D = ``strain_rate`` [s⁻¹] (simple shear: |du/dy|/2)."""
         return self.frictional.viscosity(phi, strain_rate)
+
+    def frictional_shear_stress(self, phi, shear_rate):
+        """τ_f [Pa] in simple shear at the signed shear rate du/dy [s⁻¹]."""
+        return self.frictional.shear_stress(phi, shear_rate)
+
+    def frictional_shear_stress_dphi(self, phi, shear_rate):
+        return self.frictional.shear_stress_dphi(phi, shear_rate)
+
+    def frictional_shear_stress_drate(self, phi, shear_rate):
+        return self.frictional.shear_stress_drate(phi, shear_rate)
 
 
 def _spheres(dimension, name):

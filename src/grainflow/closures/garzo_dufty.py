@@ -63,6 +63,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..errors import InputError
 from ..validate import choice
 from ._common import PowerOfTheta, dimension as _dimension
@@ -268,7 +270,8 @@ class GarzoDuftyDufour(_GD):
         d = self.dimension
         chi, dchi = radial._g0(phi), radial._dg0(phi)
         mu_star = dufour_star(phi, chi, dchi, m.restitution, d, self.dufour_form)
-        return kappa0_over_eta0(d) * eta0_coefficient(m, d) * mu_star / phi
+        with np.errstate(divide="ignore", invalid="ignore"):  # 1/φ: infinite at φ = 0
+            return kappa0_over_eta0(d) * eta0_coefficient(m, d) * mu_star / np.asarray(phi)
 
 
 @dataclass(frozen=True)

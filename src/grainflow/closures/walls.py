@@ -282,6 +282,10 @@ class JohnsonJacksonWall(_WallLaw):
         μ_w = tan φ_w in (0, inf) (Li & Benyahia only).
     specularity_at_zero_slip : float or None
         φ′_0 in (0, 1] (None: MFIX's fit of k).
+    packing : float or None
+        φ_max in (0, 1] of the φ/φ_max factor (MFIX 1 − EP_STAR, OpenFOAM alphaMax); None
+        takes the closure's radial φ_max — which for Carnahan–Starling is 1, its pole, not
+        a packing: give ``packing`` (e.g. 0.63) with a Carnahan–Starling closure.
     """
 
     specularity: float = 0.5
@@ -289,6 +293,7 @@ class JohnsonJacksonWall(_WallLaw):
     variable_specularity: bool = False
     wall_friction: float = 0.3
     specularity_at_zero_slip: float | None = None
+    packing: float | None = None
     kind = "slip"
 
     def __post_init__(self):
@@ -299,6 +304,8 @@ class JohnsonJacksonWall(_WallLaw):
             raise InputError("variable_specularity", "true or false", self.variable_specularity)
         s(self, "variable_specularity", bool(self.variable_specularity))
         s(self, "wall_friction", real("wall_friction", self.wall_friction, POSITIVE))
+        if self.packing is not None:
+            s(self, "packing", real("packing", self.packing, Interval(0.0, 1.0, lo_open=True)))
         if self.specularity_at_zero_slip is not None:
             s(self, "specularity_at_zero_slip",
               real("specularity_at_zero_slip", self.specularity_at_zero_slip, Interval(0.0, 1.0, lo_open=True)))
@@ -344,7 +351,7 @@ class JohnsonJacksonWall(_WallLaw):
     def _base(self, phi, theta, material, closure):
         """B = π√3 (φ/φ_max) ρ_p g0 √Θ, ∂B/∂φ, ∂B/∂Θ."""
         material = check_material(material)
-        phi_max = closure.radial.phi_max
+        phi_max = closure.radial.phi_max if self.packing is None else self.packing
         g0 = np.asarray(closure.g0(phi), dtype=float)
         dg0 = np.asarray(closure.radial.dg0_dphi(phi), dtype=float)
         phi = np.asarray(phi, dtype=float)
@@ -511,9 +518,9 @@ _WALL_TEXT = {
     "haff": "Haff 1983 [12]: no slip, collisional loss (a, wall_restitution); needs the haff closure",
     "hui": "Hui et al. 1984 partial slip u_s = l du/dy with Haff's loss (slip_length_grains or diffuse_fraction, q, a, "
            "wall_restitution); needs the haff closure",
-    "johnson-jackson": "Johnson & Jackson 1987, MFIX/OpenFOAM (specularity, wall_restitution)",
+    "johnson-jackson": "Johnson & Jackson 1987, MFIX/OpenFOAM (specularity, wall_restitution, packing)",
     "li-benyahia": "Johnson & Jackson with Li & Benyahia 2012 variable specularity, MFIX PHIP_JJ "
-                   "(wall_friction, wall_restitution, specularity_at_zero_slip)",
+                   "(wall_friction, wall_restitution, specularity_at_zero_slip, packing)",
     "jenkins-louge": "Jenkins & Louge 1997 flat frictional wall, sliding limit, MFIX JENKINS (wall_friction, wall_restitution)",
 }
 
