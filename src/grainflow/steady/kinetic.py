@@ -1,0 +1,731 @@
+r"""Steady, fully developed channel flow for a general kinetic-theory closure and wall law.
+
+The problem (docs/model.md, "Kinetic theory in the channel"): grains of material density ρ_p
+and diameter d fill a vertical channel of width h at mean solid fraction φ̄; gravity g points
+along the flow (x), y runs across the channel from the wall at y = 0 to the wall at y = h.
+Fully developed flow, u = u(y) along x, depends on y only, and so do φ(y) and the granular
+temperature Θ(y). The balances are
+
+* transverse momentum: the normal stress is uniform, p(φ, Θ) + p_f(φ) = P;
+* axial momentum: the shear stress carries the weight, dτ/dy = −ρ_p φ g, τ = μ du/dy, so
+  τ(y) = τ_0 − ρ_p g ∫₀^y φ dy';
+* fluctuation energy: d/dy(κ dΘ/dy) + τ du/dy − Γ = 0 (conduction, shear heating τ²/μ,
+  collisional dissipation);
+* mass: (1/h) ∫₀^h φ dy = φ̄;
+* each wall: its law's shear stress against the slip u_s, τ(0) = τ_w0(u_s0),
+  −τ(h) = τ_w1(u_s1) (no slip: u_s = 0 and the stress is what the flow needs), and its
+  net flux of fluctuation energy into the flow, −κΘ'(0) = q_w0, κΘ'(h) = q_w1;
+* the velocity: u(h) − u(0) = ∫₀^h τ/μ dy, with u(0) = u_s0 and u(h) = u_s1.
+
+Unknowns: φ and ln Θ at the Chebyshev points, the pressure P, the wall stress τ_0 and the
+slip velocities of slipping walls. All balances are collocated and solved together by
+Newton's method with the analytic Jacobian (the closures' ∂/∂φ, ∂/∂Θ) and a backtracking
+line search on the residual norm; the converged residual is checked, and a failure raises
+:class:`~grainflow.errors.SolverError` saying why.
+
+Haff's model is the special case :func:`haff_problem`: the closure ``haff`` at its leading
+order in s/d (density ρ_p ν_cell in every prefactor and in the weight, the linear gap law
+s/d = (1 − φ/ν_cell)/D), which is exactly the eigenproblem of :mod:`grainflow.steady`.
+
+Units: the solver works in ρ_b g h (stresses), √(g h) (velocities), g h (Θ) and h
+(lengths), ρ_b = ρ_p φ̄ the bulk density (ρ_p ν_cell at Haff's leading order, the density
+of the weight there).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+from numpy.polynomial import chebyshev as _cheb
+
+from ..closures import Material
+from ..closures.bundle import Closure
+from ..closures.haff import HaffGap
+from ..closures.walls import HaffNoSlip, HuiPartialSlip, JohnsonJacksonWall
+from ..errors import InputError, SolverError
+from ..validate import Interval, real
+
+__all__ = ["KineticProblem", "KineticSolution", "LeadingOrderHaffGap", "haff_problem", "solve_kinetic"]
+
+
+# ---------------------------------------------------------------------------------------------
+# Haff's leading order in s/d as a closure: φ g0 = ν_cell d/s with the linear gap law
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class LeadingOrderHaffGap(HaffGap):
+    r"""Haff's gap law at leading order: s/d = (1 − φ/ν_cell)/D and φ g0 = ν_cell d/s.
+
+    The Haff closure's coefficients are ρ_p φ g0 × (Θ-power): with this "radial model" every
+    prefactor ρ_p φ becomes ρ_p ν_cell, the density of Haff's leading order, and d/s comes from
+    the linearised density law ν = ν_cell(1 − D s/d). Used by :func:`haff_problem`.
+    """
+
+    name = "haff-gap-leading-order"
+
+    def gap_over_diameter(self, phi):
+        return (1.0 - np.asarray(phi, dtype=float) / self.cell_packing) / self.dimension
+
+    def _g0(self, phi):
+        # φ g0 = ν_cell d/s = ν_cell D/(1 − φ/ν_cell) = D ν_cell²/(ν_cell − φ)
+        return self.dimension * self.cell_packing**2 / (phi * (self.cell_packing - phi))
+
+    def _dg0(self, phi):
+        c = self.cell_packing
+        return self.dimension * c**2 * (2.0 * phi - c) / (phi * (c - phi)) ** 2
+
+    def g0_from_free_volume(self, eps):
+        """g0 at φ = ν_cell(1 − ε), from ε (exact where φ rounds to ν_cell)."""
+        phi = self.cell_packing * (1.0 - np.asarray(eps))
+        return self.dimension * self.cell_packing / (phi * eps)
+
+    def dg0_dphi_from_free_volume(self, eps):
+        c = self.cell_packing
+        phi = c * (1.0 - np.asarray(eps))
+        return self.dimension * (2.0 * phi - c) / (phi * np.asarray(eps)) ** 2
+
+
+# ---------------------------------------------------------------------------------------------
+# The problem
+# ---------------------------------------------------------------------------------------------
+
+
+def _is_no_slip(wall) -> bool:
+    return type(wall) is HaffNoSlip
+
+
+@dataclass(frozen=True)
+class KineticProblem:
+    r"""Fully developed flow of grains down a vertical channel, for any closure (immutable, validated).
+
+    Parameters
+    ----------
+    closure : grainflow.closures.Closure
+        The constitutive model (``grainflow.closures.closure("lun")``, ``"garzo-dufty"``, ``"haff"``, …).
+    material : grainflow.closures.Material
+        Grain density ρ_p [kg m⁻³; disks kg m⁻²], diameter d [m], restitution e.
+    channel_width : float
+        h [m], in (d, 1e6 d].
+    mean_solid_fraction : float
+        φ̄ = (1/h)∫φ dy, in (0, φ_max).
+    wall, wall_right : wall law
+        The wall at y = 0 and the one at y = h (``None``: the same as ``wall``):
+        :class:`~grainflow.closures.HaffNoSlip`, :class:`~grainflow.closures.HuiPartialSlip` or
+        :class:`~grainflow.closures.JohnsonJacksonWall`.
+    gravity : float
+        g [m s⁻²], in (0, inf).
+    leading_order : bool
+        Haff's leading order in s/d: the weight's density is ρ_p φ_max (= ρ_p ν_cell for Haff's
+        closure) instead of ρ_p φ(y). Only meaningful with :class:`LeadingOrderHaffGap`.
+    """
+
+    closure: Closure
+    material: Material
+    channel_width: float
+    mean_solid_fraction: float
+    wall: object = field(default_factory=JohnsonJacksonWall)
+    wall_right: object | None = None
+    gravity: float = 9.81
+    leading_order: bool = False
+
+    def __post_init__(self):
+        if not isinstance(self.closure, Closure):
+            raise InputError("closure", "a grainflow.closures.Closure (grainflow.closures.closure(name))", self.closure)
+        if not isinstance(self.material, Material):
+            raise InputError("material", "a grainflow.closures.Material", self.material)
+        d = self.material.diameter
+        object.__setattr__(self, "channel_width",
+                           real("channel_width", self.channel_width, Interval(d, 1e6 * d, lo_open=True)))
+        phi_max = self.closure.phi_max
+        object.__setattr__(self, "mean_solid_fraction",
+                           real("mean_solid_fraction", self.mean_solid_fraction,
+                                Interval(0.0, phi_max, lo_open=True, hi_open=True)))
+        object.__setattr__(self, "gravity", real("gravity", self.gravity, Interval(0.0, math.inf, True, True)))
+        for name in ("wall", "wall_right"):
+            w = getattr(self, name)
+            if w is None and name == "wall_right":
+                continue
+            if not isinstance(w, (HaffNoSlip, JohnsonJacksonWall)):
+                raise InputError(name, "HaffNoSlip, HuiPartialSlip or JohnsonJacksonWall", w)
+        if not isinstance(self.leading_order, (bool, np.bool_)):
+            raise InputError("leading_order", "true or false", self.leading_order)
+
+    @property
+    def walls(self):
+        return self.wall, self.wall if self.wall_right is None else self.wall_right
+
+    @property
+    def delta(self) -> float:
+        """d/h."""
+        return self.material.diameter / self.channel_width
+
+    @property
+    def bulk_density(self) -> float:
+        """ρ_b [kg m⁻³]: ρ_p φ̄ (ρ_p φ_max at Haff's leading order), the unit of the dimensionless stresses."""
+        return self.material.density * (self.closure.phi_max if self.leading_order else self.mean_solid_fraction)
+
+
+def haff_problem(gamma, delta, free_space, wall_restitution, t=1.0, q=1.0, r=1.0, a=1.0, b=1.0,
+                 dimension=3, slip_length=0.0):
+    r"""Haff's channel (γ, δ, ΔH, e_w, t, q, r, a) as a :class:`KineticProblem` at leading order.
+
+    γ = b(1 − e²) fixes e; d = 1 mm, ρ_p = 1000, h = d/δ; φ̄ = ν_cell(1 − DΔH/3) (grainflow's
+    convention for ΔH, docs/model.md "Grains in D dimensions"); the wall is Haff's [12] with
+    (e_w, a), or Hui's partial slip with ``slip_length`` grains.
+    """
+    from ..closures import haff as _h
+    from ..closures.bundle import _haff
+
+    e = math.sqrt(max(0.0, 1.0 - gamma / b))
+    base = _haff(dimension=dimension, t=t, q=q, r=r, b=b)
+    gap = LeadingOrderHaffGap(dimension)
+    closure = Closure(gap, _h.HaffPressure(t, dimension), _h.HaffViscosity(q, dimension),
+                      _h.HaffConductivity(r, dimension), _h.HaffDissipation(b, dimension), base.frictional,
+                      dimension, "haff")
+    material = Material(density=1000.0, diameter=1e-3, restitution=e)
+    wall = (HuiPartialSlip(wall_restitution=wall_restitution, a=a, slip_length_grains=slip_length)
+            if slip_length > 0 else HaffNoSlip(wall_restitution=wall_restitution, a=a))
+    phi_bar = gap.cell_packing * (1.0 - dimension * free_space / 3.0)
+    return KineticProblem(closure, material, 1e-3 / delta, phi_bar, wall, None, 9.81, True)
+
+
+# ---------------------------------------------------------------------------------------------
+# Chebyshev collocation on [0, 1]
+# ---------------------------------------------------------------------------------------------
+@lru_cache(maxsize=16)
+def _grid(n: int):
+    """Points Y_j = (1 − cos(πj/n))/2, differentiation D, cumulative integration I, weights w."""
+    j = np.arange(n + 1)
+    x = -np.cos(np.pi * j / n)  # ascending on [-1, 1]
+    y = 0.5 * (1.0 + x)
+    # values -> Chebyshev coefficients (exact interpolation at the n+1 points)
+    vander = _cheb.chebvander(x, n)
+    to_coef = np.linalg.inv(vander)
+    dmat = np.empty((n + 1, n + 1))
+    imat = np.empty((n + 1, n + 1))
+    for k in range(n + 1):
+        c = to_coef[:, k]
+        dmat[:, k] = 2.0 * _cheb.chebval(x, _cheb.chebder(c))          # d/dY = 2 d/dx
+        imat[:, k] = 0.5 * _cheb.chebval(x, _cheb.chebint(c, lbnd=-1))  # ∫_0^Y = ½∫_{-1}^x
+    w = imat[-1].copy()
+    for m in (dmat, imat, w, y):
+        m.flags.writeable = False
+    return y, dmat, imat, w
+
+
+# ---------------------------------------------------------------------------------------------
+# Result
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class KineticSolution:
+    r"""Steady solution of a :class:`KineticProblem` (dimensionless unless the name says SI).
+
+    Profiles on ``y`` (Y = y/h, Chebyshev points): ``solid_fraction`` φ, ``granular_temperature``
+    Θ/(gh), ``thermal_velocity`` √(DΘ/(gh)) (Haff's V), ``flow_velocity`` u/√(gh),
+    ``shear_stress`` τ/(ρ_b g h). Scalars: ``pressure`` P = p/(ρ_b g h) (kinetic + frictional),
+    ``zero_stress_position`` (Σ0 of Haff: τ(0)/(ρ_b g h) is the wall stress at y = 0),
+    ``wall_slip_velocity`` and ``_right``, ``mean_flow_velocity`` (discharge/(ρ_b h √(gh))),
+    the energy budget ``shear_heating``, ``collisional_dissipation``, ``wall_slip_work``,
+    ``wall_loss`` (units ρ_b (gh)^(3/2)), ``residual`` (largest scaled residual), ``iterations``.
+    """
+
+    problem: KineticProblem
+    y: np.ndarray
+    solid_fraction: np.ndarray
+    granular_temperature: np.ndarray
+    flow_velocity: np.ndarray
+    shear_stress: np.ndarray
+    pressure: float
+    wall_stress: float
+    wall_stress_right: float
+    wall_slip_velocity: float
+    wall_slip_velocity_right: float
+    shear_heating: float
+    collisional_dissipation: float
+    wall_slip_work: float
+    wall_loss: float
+    residual: float
+    iterations: int
+    log_free_volume: np.ndarray = None
+    log_granular_temperature: np.ndarray = None
+
+    @property
+    def thermal_velocity(self) -> np.ndarray:
+        return np.sqrt(self.problem.closure.dimension * self.granular_temperature)
+
+    @property
+    def zero_stress_position(self) -> float:
+        """Where τ = 0, from the wall y = 0 (units of h)."""
+        yy = np.linspace(0.0, 1.0, 20001)
+        tau = self.evaluate(yy, "shear_stress")
+        k = int(np.argmin(np.abs(tau)))
+        return float(yy[k])
+
+    @property
+    def mean_flow_velocity(self) -> float:
+        _, _, _, w = _grid(self.y.size - 1)
+        return float(w @ self.flow_velocity)
+
+    @property
+    def weight(self) -> float:
+        """∫τ' = the weight carried by both walls, units ρ_b g h (1 unless at leading order, φ̄/φ_max … )."""
+        return self.wall_stress + self.wall_stress_right
+
+    @property
+    def wall_pressure_si(self) -> float:
+        """p at the walls [Pa]."""
+        p = self.problem
+        return self.pressure * p.bulk_density * p.gravity * p.channel_width
+
+    def evaluate(self, y, name):
+        """A profile at other points (the Chebyshev interpolant)."""
+        n = self.y.size - 1
+        x = 2.0 * np.asarray(y, dtype=float) - 1.0
+        vals = getattr(self, name)
+        coef = _cheb.chebfit(2.0 * self.y - 1.0, vals, n)
+        return _cheb.chebval(x, coef)
+
+
+# ---------------------------------------------------------------------------------------------
+# The solver
+# ---------------------------------------------------------------------------------------------
+class _FrozenRadial:
+    """g0 and g0' at the current points, as a "radial model" for the sub-models' ``_g0``.
+
+    ``_g0(p) = g0 + (p − φ) g0'``: exact at p = φ and exact for the complex-step derivative
+    (p = φ + ih), so the sub-models' values and ∂/∂φ use the g0 computed from the free volume.
+    """
+
+    phi_max = math.inf  # the points were checked against the true φ_max already
+
+    def __init__(self, phi, g0, dg0):
+        self.phi, self.g0_values, self.dg0_values = phi, g0, dg0
+
+    def _g0(self, p):
+        return self.g0_values + (p - self.phi) * self.dg0_values
+
+    def _dg0(self, p):
+        return self.dg0_values + 0.0 * p
+
+
+class _Scaled:
+    """Closure coefficients in the solver's units at (φ, Θ̂), with their derivatives."""
+
+    def __init__(self, problem: KineticProblem):
+        self.p = problem
+        self.c = problem.closure
+        self.m = problem.material
+        g, h = problem.gravity, problem.channel_width
+        rho = problem.bulk_density
+        self.theta_unit = g * h
+        self.stress_unit = rho * g * h
+        self.visc_unit = rho * h * math.sqrt(g * h)      # μ and κ
+        self.diss_unit = rho * g * math.sqrt(g * h)      # Γ
+        self.flux_unit = rho * (g * h) ** 1.5            # wall energy fluxes
+        self.vel_unit = math.sqrt(g * h)
+
+    def coefficients(self, phi, theta, free_volume=None):
+        """Scaled coefficients at (φ, Θ̂); with ``free_volume`` ε = 1 − φ/φ_max, g0 is taken from ε
+        (no cancellation in φ_max − φ when the grains are nearly packed, in a plug)."""
+        c, m, th = self.c, self.m, theta * self.theta_unit
+        radial = c.radial
+        if free_volume is not None and hasattr(radial, "g0_from_free_volume"):
+            radial = _FrozenRadial(phi, radial.g0_from_free_volume(free_volume),
+                                   radial.dg0_dphi_from_free_volume(free_volume))
+        out = {}
+        for role, unit in (("pressure", self.stress_unit), ("viscosity", self.visc_unit),
+                           ("conductivity", self.visc_unit), ("dissipation", self.diss_unit)):
+            model = getattr(c, role + "_model")
+            out[role] = model.value(phi, th, m, radial) / unit
+            out[role + "_phi"] = model.d_dphi(phi, th, m, radial) / unit
+            out[role + "_theta"] = model.d_dtheta(phi, th, m, radial) / unit * self.theta_unit
+        pf = np.asarray(c.frictional_pressure(phi), dtype=float) / self.stress_unit
+        out["frictional"] = pf
+        out["frictional_phi"] = np.asarray(c.frictional.dpressure_dphi(phi), dtype=float) / self.stress_unit
+        return out
+
+    def wall(self, wall, phi, theta, slip):
+        """(τ_w, q_w) scaled, and their derivatives in (φ, Θ̂, û_s) by central differences."""
+        def f(ph, t, u):
+            th, us = t * self.theta_unit, u * self.vel_unit
+            if _is_no_slip(wall):
+                tau = 0.0
+            else:
+                tau = float(wall.shear_stress(ph, th, us, self.m, self.c)) / self.stress_unit
+            q = float(wall.energy_flux(ph, th, us, self.m, self.c)) / self.flux_unit
+            return np.array([tau, q])
+
+        base = f(phi, theta, slip)
+        jac = np.zeros((2, 3))
+        for k, (x, lo) in enumerate(((phi, 0.0), (theta, 0.0), (slip, 0.0))):
+            if k == 2 and _is_no_slip(wall):
+                continue
+            hstep = 1e-6 * max(abs(x), 1e-8)
+            args_p = [phi, theta, slip]
+            args_m = [phi, theta, slip]
+            args_p[k] = x + hstep
+            args_m[k] = max(x - hstep, lo) if k == 2 else x - hstep
+            jac[:, k] = (f(*args_p) - f(*args_m)) / (args_p[k] - args_m[k])
+        return base, jac
+
+
+def _initial_guess(problem: KineticProblem, sc: _Scaled, y, imat, w):
+    """Uniform φ = φ̄ and the uniform Θ that balances shear heating and dissipation overall."""
+    n = y.size
+    phi = np.full(n, problem.mean_solid_fraction)
+    rho_ratio = problem.material.density / problem.bulk_density
+    weight_density = (problem.closure.phi_max if problem.leading_order else problem.mean_solid_fraction) * rho_ratio
+    tau = weight_density * (0.5 - y)
+    one = sc.coefficients(phi, np.ones(n))
+    # shear heating ∫τ²/μ ∝ Θ^(-1/2), the sinks (dissipation ∫Γ and the walls' losses) ∝ Θ^(3/2):
+    # Θ² = heating/sinks at Θ̂ = 1
+    heat = float(w @ (tau**2 / one["viscosity"]))
+    sink = float(w @ one["dissipation"])
+    for wall, k in zip(problem.walls, (0, -1)):
+        (_, q), _ = sc.wall(wall, phi[k], 1.0, 0.0)
+        sink += max(-q, 0.0)
+    theta = math.sqrt(heat / sink) if sink > 0 else 1.0
+    return phi, np.full(n, math.log(theta))
+
+
+def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-10, max_iterations: int = 100,
+                  start: KineticSolution | None = None, continuation: bool = True) -> KineticSolution:
+    r"""Steady fully developed flow of a :class:`KineticProblem`.
+
+    Parameters
+    ----------
+    problem : KineticProblem
+    n_points : int
+        Chebyshev intervals n (n + 1 points), in [8, 1024].
+    tol : float
+        Newton stops when every scaled residual is below ``tol`` (rows scaled by the size of
+        their own terms), in [1e-15, 1e-3].
+    max_iterations : int
+        Newton iterations allowed, in [1, 10000].
+    start : KineticSolution, optional
+        A solution to start from (continuation), interpolated to the points.
+    continuation : bool
+        When Newton fails from the start, continue from a narrow channel (h = 10 d, where the
+        grains are well mixed and the uniform start is good) to the requested width in steps
+        of ln h, halving a step that fails. ``False``: one Newton solve from the start.
+
+    Returns
+    -------
+    KineticSolution
+
+    Raises
+    ------
+    SolverError
+        No converged solution: the message says where Newton stopped and the residual.
+    """
+    from ..validate import integer
+
+    n = integer("n_points", n_points, 8, 1024)
+    tol = real("tol", tol, Interval(1e-15, 1e-3))
+    max_iterations = integer("max_iterations", max_iterations, 1, 10000)
+    if not isinstance(problem, KineticProblem):
+        raise InputError("problem", "a grainflow.steady.kinetic.KineticProblem", problem)
+    sol = _robust(problem, n, max_iterations, start, continuation)
+    # polish in the linear form (the polynomial through Θ: spectral accuracy where the log form's
+    # ln Θ converges slowly); keep the log form's answer where the polish cannot improve it
+    try:
+        polished = _newton(problem, n, tol, max_iterations, sol, "linear")
+        return dataclasses.replace(polished, iterations=sol.iterations + polished.iterations)
+    except SolverError:
+        if sol.residual > 1e-6:
+            raise
+        return sol
+
+
+def _robust(problem, n, max_iterations, start, continuation):
+    """The log form, with continuation in the channel width if the direct solve fails."""
+    tol = 1e-9
+    try:
+        return _newton(problem, n, tol, max_iterations, start)
+    except SolverError as first:
+        if not continuation or start is not None:
+            raise
+        failure = first
+    # continuation in ln h from a narrow, well-mixed channel
+    d = problem.material.diameter
+    h_target = problem.channel_width
+    h = min(h_target, 10.0 * d)
+    if h >= h_target:
+        raise failure
+    sol = None
+    while sol is None:
+        try:
+            sol = _newton(dataclasses.replace(problem, channel_width=h), n, tol, max_iterations, None)
+        except SolverError:
+            h = 0.5 * (h + d)  # narrower still
+            if h < 1.5 * d:
+                raise SolverError(f"{failure}; continuation from a narrow channel found no start either") from None
+    step = math.log(h_target / h) / 4
+    steps = 0
+    while h < h_target:
+        h_next = min(h_target, h * math.exp(step))
+        try:
+            sol = _newton(dataclasses.replace(problem, channel_width=h_next), n, tol, max_iterations, sol)
+            h = h_next
+            step *= 1.5
+        except SolverError:
+            step *= 0.5
+            if step < 1e-3:
+                raise SolverError(f"{failure}; continuation in the channel width stalled at h = {h / d:.4g} d "
+                                  f"of {h_target / d:.4g} d") from None
+        steps += 1
+    return sol
+
+
+def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, start, form: str = "log"):
+    """One damped Newton solve of the collocated system (see :func:`solve_kinetic`)."""
+    y, dmat, imat, w = _grid(n)
+    d2mat = dmat @ dmat
+    sc = _Scaled(problem)
+    wall0, wall1 = problem.walls
+    slip0, slip1 = not _is_no_slip(wall0), not _is_no_slip(wall1)
+    rho_ratio = problem.material.density / problem.bulk_density  # φ in units of the bulk density
+    lo = problem.leading_order
+    phi_max = problem.closure.phi_max
+    phibar = problem.mean_solid_fraction
+    m = n + 1
+
+    if start is not None:
+        # interpolate ln ε and ln Θ̂ (smooth where φ and Θ span decades)
+        zeta = np.minimum(start.evaluate(y, "log_free_volume"), math.log1p(-1e-12))
+        z = start.evaluate(y, "log_granular_temperature")
+        pres, tau0 = start.pressure, start.wall_stress
+        us0, us1 = start.wall_slip_velocity, start.wall_slip_velocity_right
+    else:
+        phi, z = _initial_guess(problem, sc, y, imat, w)
+        zeta = np.log1p(-phi / phi_max)
+        theta = np.exp(z)
+        co = sc.coefficients(phi, theta)
+        pres = float(co["pressure"][0] + co["frictional"][0])
+        tau0 = 0.5 * (phi_max if lo else phibar) * rho_ratio
+        us0 = us1 = 0.0
+    # unknown vector: ζ = ln ε, ε = 1 − φ/φ_max (m), z = ln Θ̂ (m), P, τ0, [û_s0], [û_s1]
+    idx_p, idx_t = 2 * m, 2 * m + 1
+    k = 2 * m + 2
+    idx_u0 = idx_u1 = None
+    if slip0:
+        idx_u0, k = k, k + 1
+    if slip1:
+        idx_u1, k = k, k + 1
+    size = k
+
+    def pack(zeta, z, pres, tau0, us0, us1):
+        x = np.empty(size)
+        x[:m], x[m:2 * m], x[idx_p], x[idx_t] = zeta, z, pres, tau0
+        if slip0:
+            x[idx_u0] = us0
+        if slip1:
+            x[idx_u1] = us1
+        return x
+
+    def unpack(x):
+        return (x[:m], x[m:2 * m], x[idx_p], x[idx_t], x[idx_u0] if slip0 else 0.0, x[idx_u1] if slip1 else 0.0)
+
+    def system(x, want_jacobian=True):
+        zeta, z, pres, tau0, us0, us1 = unpack(x)
+        if np.any(zeta >= 0) or pres <= 0 or not (np.all(np.isfinite(z)) and np.all(np.isfinite(zeta))):
+            return None
+        eps = np.exp(zeta)
+        phi = -phi_max * np.expm1(zeta)
+        dphi_dzeta = -phi_max * eps
+        if np.any(phi <= 0):
+            return None
+        theta = np.exp(z)
+        co = sc.coefficients(phi, theta, eps)
+        if lo:
+            tau = tau0 - phi_max * rho_ratio * y
+            dtau_dphi = np.zeros((m, m))
+        else:
+            tau = tau0 - rho_ratio * (imat @ phi)
+            dtau_dphi = -rho_ratio * imat
+        mu, kap, gam = co["viscosity"], co["conductivity"], co["dissipation"]
+        dz = dmat @ z
+        # Θ' from ln Θ (log form) or from Θ itself (linear form: the polynomial through Θ)
+        dth = theta * dz if form == "log" else dmat @ theta
+        flux = kap * dth
+        heat = tau**2 / mu
+        # the energy equation divided by κΘ, in z = ln Θ: z'' + z'² + (ln κ)' z' + τ²/(μκΘ) − Γ/(κΘ) = 0.
+        # Every term is smooth where Θ falls by decades (a plug): Θ itself is not, and a polynomial
+        # through it cannot resolve the cold side to its own scale
+        d2z = d2mat @ z
+        lnk = np.log(kap)
+        dlnk = dmat @ lnk
+        kth = kap * theta
+        hh = heat / kth
+        gg = gam / kth
+        res = np.empty(size)
+        scale = np.empty(size)
+        # transverse momentum: (p + p_f)/P − 1 at every point
+        ptot = co["pressure"] + co["frictional"]
+        res[:m] = ptot / pres - 1.0
+        scale[:m] = 1.0
+        if form == "log":  # energy, interior (divided by κΘ, see above)
+            energy = d2z + dz**2 + dlnk * dz + hh - gg
+            res[m + 1:2 * m - 1] = energy[1:-1]
+            terms = np.abs(d2z) + dz**2 + np.abs(dlnk * dz) + hh + gg
+            # plus their channel mean: where every term but one vanishes (the centreline of elastic
+            # grains: τ = 0, z' = 0) the row is measured against the curvature elsewhere
+            scale[m + 1:2 * m - 1] = terms[1:-1] + float(w @ terms) + 1e-300
+        else:  # (κΘ')' + τ²/μ − Γ, each row against the largest terms anywhere (the cold side of a
+            # plug is resolved to the hot side's round-off, as max-norm accuracy needs)
+            dflux = dmat @ flux
+            energy = dflux + heat - gam
+            res[m + 1:2 * m - 1] = energy[1:-1]
+            scale[m + 1:2 * m - 1] = float(np.max(np.abs(dflux) + heat + gam)) + 1e-300
+        # walls' energy: κΘ'(0) + q_w0 = 0, κΘ'(1) − q_w1 = 0
+        (tw0, qw0), jw0 = sc.wall(wall0, phi[0], theta[0], us0)
+        (tw1, qw1), jw1 = sc.wall(wall1, phi[-1], theta[-1], us1)
+        res[m] = flux[0] + qw0
+        res[2 * m - 1] = flux[-1] - qw1
+        # against the conducted flux on the scale of the channel, κΘ/h (an adiabatic wall's row is a
+        # single term that must vanish)
+        scale[m] = abs(flux[0]) + abs(qw0) + kap[0] * theta[0]
+        scale[2 * m - 1] = abs(flux[-1]) + abs(qw1) + kap[-1] * theta[-1]
+        # mass and velocity compatibility
+        res[idx_p] = w @ phi - phibar
+        scale[idx_p] = phibar
+        shear_rate = tau / mu
+        res[idx_t] = us1 - us0 - w @ shear_rate
+        scale[idx_t] = abs(us1) + abs(us0) + w @ np.abs(shear_rate) + 1e-300
+        # slipping walls' momentum: τ(0) = τ_w0, −τ(1) = τ_w1
+        if slip0:
+            res[idx_u0] = tau[0] - tw0
+            scale[idx_u0] = abs(tau[0]) + abs(tw0) + 1e-300
+        if slip1:
+            res[idx_u1] = -tau[-1] - tw1
+            scale[idx_u1] = abs(tau[-1]) + abs(tw1) + 1e-300
+        if not want_jacobian:
+            return res, scale, None, (phi, theta, co, tau, us0, us1, tw0, tw1, qw0, qw1)
+        jac = np.zeros((size, size))
+        # pressure rows
+        jac[:m, :m] = np.diag((co["pressure_phi"] + co["frictional_phi"]) / pres)
+        jac[:m, m:2 * m] = np.diag(co["pressure_theta"] * theta / pres)
+        jac[:m, idx_p] = -ptot / pres**2
+        # energy rows (all points; the wall rows are overwritten below)
+        lk_z = co["conductivity_theta"] * theta / kap   # ∂ ln κ/∂z
+        lk_phi = co["conductivity_phi"] / kap           # ∂ ln κ/∂φ
+        lm_z = co["viscosity_theta"] * theta / mu
+        lm_phi = co["viscosity_phi"] / mu
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lg_z = np.where(gam != 0, co["dissipation_theta"] * theta / gam, 0.0)
+            lg_phi = np.where(gam != 0, co["dissipation_phi"] / gam, 0.0)
+        if form == "log":
+            e_z = d2mat + (2.0 * dz + dlnk)[:, None] * dmat + dz[:, None] * (dmat * lk_z)
+            e_z += np.diag(-hh * (lm_z + lk_z + 1.0) + gg * (lk_z + 1.0 - lg_z))
+            e_phi = dz[:, None] * (dmat * lk_phi) + np.diag(-hh * (lm_phi + lk_phi) - gg * (lg_phi - lk_phi))
+            e_phi += (2.0 * tau / (mu * kth))[:, None] * dtau_dphi
+            e_t = 2.0 * tau / (mu * kth)
+            # wall energy rows: flux = κ Θ z'
+            f_z = kth[:, None] * dmat + np.diag((co["conductivity_theta"] * theta + kap) * theta * dz)
+            f_phi = np.diag(co["conductivity_phi"] * theta * dz)
+        else:
+            d_th = dmat * theta  # ∂(DΘ)/∂z = D diag(Θ)
+            f_z = kap[:, None] * d_th + np.diag(dth * co["conductivity_theta"] * theta)
+            f_phi = np.diag(dth * co["conductivity_phi"])
+            e_z = dmat @ f_z + np.diag(-heat * lm_z - co["dissipation_theta"] * theta)
+            e_phi = dmat @ f_phi + np.diag(-heat * lm_phi - co["dissipation_phi"])
+            e_phi += (2.0 * tau / mu)[:, None] * dtau_dphi
+            e_t = 2.0 * tau / mu
+        jac[m + 1:2 * m - 1, :m] = e_phi[1:-1]
+        jac[m + 1:2 * m - 1, m:2 * m] = e_z[1:-1]
+        jac[m + 1:2 * m - 1, idx_t] = e_t[1:-1]
+        for row, point, sign, jw, iu in ((m, 0, 1.0, jw0, idx_u0), (2 * m - 1, m - 1, -1.0, jw1, idx_u1)):
+            jac[row, :m] = f_phi[point]
+            jac[row, m:2 * m] = f_z[point]
+            jac[row, point] += sign * jw[1, 0]
+            jac[row, m + point] += sign * jw[1, 1] * theta[point]
+            if iu is not None:
+                jac[row, iu] += sign * jw[1, 2]
+        # mass
+        jac[idx_p, :m] = w
+        # compatibility: −∫τ/μ
+        dsr_dphi = dtau_dphi / mu[:, None] - np.diag(tau * co["viscosity_phi"] / mu**2)
+        dsr_dz = np.diag(-tau * co["viscosity_theta"] * theta / mu**2)
+        jac[idx_t, :m] = -(w @ dsr_dphi)
+        jac[idx_t, m:2 * m] = -(w @ dsr_dz)
+        jac[idx_t, idx_t] = -(w @ (1.0 / mu))
+        if slip0:
+            jac[idx_t, idx_u0] = -1.0
+            jac[idx_u0, :m] = dtau_dphi[0]
+            jac[idx_u0, 0] -= jw0[0, 0]
+            jac[idx_u0, m] -= jw0[0, 1] * theta[0]
+            jac[idx_u0, idx_t] = 1.0
+            jac[idx_u0, idx_u0] = -jw0[0, 2]
+        if slip1:
+            jac[idx_t, idx_u1] = 1.0
+            jac[idx_u1, :m] = -dtau_dphi[-1]
+            jac[idx_u1, m - 1] -= jw1[0, 0]
+            jac[idx_u1, 2 * m - 1] -= jw1[0, 1] * theta[-1]
+            jac[idx_u1, idx_t] = -1.0
+            jac[idx_u1, idx_u1] = -jw1[0, 2]
+        jac[:, :m] *= dphi_dzeta  # the columns in ζ = ln ε: ∂φ/∂ζ = −φ_max ε
+        return res, scale, jac, (phi, theta, co, tau, us0, us1, tw0, tw1, qw0, qw1)
+
+    x = pack(zeta, z, pres, tau0, us0, us1)
+    out = system(x)
+    if out is None:
+        raise SolverError("the start of the kinetic solver is outside the closure's range")
+    norm = float(np.max(np.abs(out[0] / out[1])))
+    it = 0
+    while norm > tol:
+        if it >= max_iterations:
+            raise SolverError(f"the kinetic solver did not converge in {max_iterations} Newton iterations "
+                              f"(largest scaled residual {norm:.2e}); try more n_points or a start")
+        it += 1
+        res, scale, jac, _ = out
+        try:
+            step = np.linalg.solve(jac, -res)
+        except np.linalg.LinAlgError:
+            raise SolverError(f"singular Jacobian after {it} Newton iterations (residual {norm:.2e}): "
+                              "the wall laws or the closure leave the state undetermined") from None
+        # keep ε < 1 (φ > 0) and limit the change of ln ε and ln Θ per step
+        lam = 1.0
+        dzeta = step[:m]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            room = np.where(dzeta > 0, 0.9 * (-x[:m]) / dzeta, np.inf)
+        lam = min(lam, float(np.min(room)), 2.0 / max(float(np.max(np.abs(step[:2 * m]))), 1e-300))
+        if step[idx_p] < 0:
+            lam = min(lam, -0.9 * x[idx_p] / step[idx_p])
+        merit = float(np.linalg.norm(res / scale))
+        while True:
+            trial = x + lam * step
+            new = system(trial)
+            if new is not None:
+                new_merit = float(np.linalg.norm(new[0] / scale))
+                if new_merit < (1.0 - 1e-4 * lam) * merit or lam < 1e-10:
+                    break
+            lam *= 0.5
+            if lam < 1e-12:
+                raise SolverError(f"the kinetic solver's line search failed after {it} Newton iterations "
+                                  f"(largest scaled residual {norm:.2e})")
+        x, out = trial, new
+        norm = float(np.max(np.abs(out[0] / out[1])))
+        if not np.isfinite(norm):
+            raise SolverError("the kinetic solver produced a non-finite residual")
+        # at the round-off floor: a full step that changed nothing, with the residual near tol
+        if lam == 1.0 and float(np.max(np.abs(step[:2 * m]))) < 1e-10 and norm < 100.0 * tol:
+            break
+
+    res, scale, _, (phi, theta, co, tau, us0, us1, tw0, tw1, qw0, qw1) = out
+    shear_rate = tau / co["viscosity"]
+    u = us0 + imat @ shear_rate
+    heat = float(w @ (tau * shear_rate))
+    diss = float(w @ co["dissipation"])
+    slip_work = (tw0 * us0 if slip0 else 0.0) + (tw1 * us1 if slip1 else 0.0)
+    # the walls' collisional losses: slip work minus the net flux into the flow
+    wall_loss = slip_work - (qw0 + qw1)
+    return KineticSolution(
+        problem=problem, y=y.copy(), solid_fraction=phi.copy(), granular_temperature=theta.copy(),
+        flow_velocity=u, shear_stress=tau, pressure=float(x[idx_p]), wall_stress=float(tau[0]),
+        wall_stress_right=float(-tau[-1]), wall_slip_velocity=float(us0), wall_slip_velocity_right=float(us1),
+        shear_heating=heat, collisional_dissipation=diss, wall_slip_work=float(slip_work),
+        wall_loss=float(wall_loss), residual=norm, iterations=it, log_free_volume=x[:m].copy(),
+        log_granular_temperature=x[m:2 * m].copy())

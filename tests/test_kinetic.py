@@ -1,0 +1,116 @@
+"""The general steady solver for kinetic-theory closures (grainflow.steady.kinetic).
+
+Against the exact eigen-solver for Haff's closure at its leading order; the momentum identity
+(the walls carry the weight) and the energy budget on every solution; spectral convergence in
+the number of points for Lun's and Garzo-Dufty's closures with Johnson-Jackson walls, equal and
+unequal; bad input.
+"""
+
+import numpy as np
+import pytest
+
+import grainflow
+from grainflow import InputError
+from grainflow.closures import JohnsonJacksonWall, Material, closure
+from grainflow.errors import SolverError
+from grainflow.steady.kinetic import KineticProblem, haff_problem, solve_kinetic
+
+#: accuracy cases of docs/validation.md that a single Chebyshev domain resolves at n = 96
+HAFF_CASES = {
+    "elastic": dict(gamma=0.0, delta=0.01, free_space=0.1, wall_restitution=0.66),
+    "fig2_dimple": dict(gamma=0.01, delta=0.01, free_space=0.1, wall_restitution=0.66),
+    "fig3_plug": dict(gamma=0.1, delta=0.01, free_space=0.1, wall_restitution=0.25),
+    "fig6_large": dict(gamma=0.1, delta=0.05, free_space=0.1, wall_restitution=0.62),
+    "adiabatic_big": dict(gamma=0.5, delta=0.3, free_space=0.01, wall_restitution=1.0),
+    "big_dead_wall": dict(gamma=0.05, delta=0.3, free_space=0.5, wall_restitution=0.0),
+}
+GRAINS = Material(density=2500.0, diameter=1e-3, restitution=0.9)
+
+
+def budget(s):
+    """(shear heating + slip work − dissipation − wall loss)/shear heating."""
+    return (s.shear_heating + s.wall_slip_work - s.collisional_dissipation - s.wall_loss) / s.shear_heating
+
+
+@pytest.mark.parametrize("name", list(HAFF_CASES))
+def test_haff_closure_reproduces_the_eigen_solver(name):
+    case = HAFF_CASES[name]
+    ref = grainflow.solve(**case)
+    s = solve_kinetic(haff_problem(**case), n_points=96)
+    assert abs(s.pressure / ref.pressure - 1) < 1e-10
+    e = ref.evaluate(s.y)
+    for mine, theirs in ((s.thermal_velocity, e["thermal_velocity"]), (s.flow_velocity, e["flow_velocity"])):
+        assert np.max(np.abs(mine - theirs)) < 1e-9 * np.max(np.abs(theirs))
+    assert abs(s.weight - 1) < 1e-12 and abs(budget(s)) < 1e-10
+
+
+def test_haff_closure_with_unequal_walls():
+    case = dict(gamma=0.1, delta=0.02, free_space=0.1, wall_restitution=0.9)
+    ref = grainflow.solve(**case, wall_restitution_right=0.5)
+    p = haff_problem(**case)
+    import dataclasses
+
+    from grainflow.closures import HaffNoSlip
+
+    p = dataclasses.replace(p, wall_right=HaffNoSlip(wall_restitution=0.5, a=1.0))
+    s = solve_kinetic(p, n_points=96)
+    assert abs(s.pressure / ref.pressure - 1) < 1e-10
+    assert abs(s.wall_stress - ref.zero_stress_position) < 1e-10  # Σ0: the share of the weight at Y = 0
+    e = ref.evaluate(s.y)
+    assert np.max(np.abs(s.thermal_velocity - e["thermal_velocity"])) < 1e-9 * e["thermal_velocity"].max()
+    assert abs(budget(s)) < 1e-10
+
+
+@pytest.mark.parametrize("name", ["lun", "gidaspow", "syamlal", "garzo-dufty"])
+@pytest.mark.parametrize("unequal", [False, True])
+def test_kinetic_closures_converge_spectrally_and_balance(name, unequal):
+    right = JohnsonJacksonWall(specularity=0.1, wall_restitution=0.7) if unequal else None
+    p = KineticProblem(closure(name), GRAINS, 0.02, 0.3, JohnsonJacksonWall(0.5, 0.9), right)
+    sols = [solve_kinetic(p, n_points=n) for n in (24, 48, 96)]
+    d1 = abs(sols[1].pressure / sols[0].pressure - 1)
+    d2 = abs(sols[2].pressure / sols[1].pressure - 1)
+    assert d1 < 1e-5 and d2 < 1e-10 and d2 < 1e-3 * d1  # geometric: doubling n gains orders of magnitude
+    s = sols[-1]
+    assert abs(s.weight - 1) < 1e-12           # the walls carry the weight
+    assert abs(budget(s)) < 1e-10              # heating + slip work = dissipation + wall losses
+    assert abs(s.mean_flow_velocity - np.trapezoid(s.evaluate(np.linspace(0, 1, 4001), "flow_velocity"),
+                                                   np.linspace(0, 1, 4001))) < 1e-6
+    if not unequal:  # equal walls: a symmetric solution
+        np.testing.assert_allclose(s.granular_temperature, s.granular_temperature[::-1], rtol=1e-9)
+        assert abs(s.wall_stress - 0.5) < 1e-12
+    else:
+        assert s.wall_slip_velocity != pytest.approx(s.wall_slip_velocity_right, rel=1e-3)
+
+
+def test_mean_solid_fraction_is_kept():
+    p = KineticProblem(closure("lun"), GRAINS, 0.02, 0.45, JohnsonJacksonWall(0.5, 0.9))
+    s = solve_kinetic(p, n_points=64)
+    from grainflow.steady.kinetic import _grid
+
+    w = _grid(64)[3]
+    assert abs(w @ s.solid_fraction - 0.45) < 1e-13
+    # p uniform across the channel: the kinetic pressure at every point is P
+    pk = closure("lun").pressure(s.solid_fraction, s.granular_temperature * 9.81 * 0.02, GRAINS)
+    np.testing.assert_allclose(pk / (p.bulk_density * 9.81 * 0.02), s.pressure, rtol=1e-10)
+
+
+@pytest.mark.parametrize("kwargs, parameter", [
+    (dict(mean_solid_fraction=0.0), "mean_solid_fraction"),
+    (dict(mean_solid_fraction=1.0), "mean_solid_fraction"),  # Carnahan-Starling's phi_max = 1
+    (dict(channel_width=5e-4), "channel_width"),
+    (dict(gravity=-1.0), "gravity"),
+    (dict(wall="rough"), "wall"),
+])
+def test_bad_input_names_the_parameter(kwargs, parameter):
+    base = dict(closure=closure("lun"), material=GRAINS, channel_width=0.02, mean_solid_fraction=0.3)
+    base.update(kwargs)
+    with pytest.raises(InputError) as exc:
+        KineticProblem(**base)
+    assert exc.value.parameter == parameter
+
+
+def test_a_failure_says_why():
+    """A band far thinner than one Chebyshev domain resolves (delta = 0.001): an error, never a wrong answer."""
+    with pytest.raises(SolverError, match="did not converge|stalled|no start"):
+        solve_kinetic(haff_problem(gamma=1.0, delta=0.001, free_space=0.5, wall_restitution=0.5), n_points=32,
+                      max_iterations=20)
