@@ -325,7 +325,8 @@ _MODELS = [
     (GarzoDuftyViscosity(), CarnahanStarling()), (GarzoDuftyViscosity(2), Henderson()),
     (GarzoDuftyConductivity(), CarnahanStarling()), (GarzoDuftyConductivity(2), Henderson()),
     (GarzoDuftyDissipation(), CarnahanStarling()), (GarzoDuftyDufour(), CarnahanStarling()),
-    (GarzoDuftyDufour(dufour_form="log-derivative"), CarnahanStarling()),
+    (GarzoDuftyDufour(dufour_form="log-derivative"), CarnahanStarling()), (GarzoDuftyDufour(2), Henderson()),
+    (GarzoDuftyDissipation(2), Henderson()), (LunConductivity(), MaAhmadi(constants="paper")),
     (HaffPressure(), HaffGap()), (HaffViscosity(), HaffGap(2)), (HaffConductivity(), HaffGap()), (HaffDissipation(), HaffGap()),
 ]
 
