@@ -15,7 +15,8 @@ the slip speed u_s = |u − u_wall| ≥ 0 [m s⁻¹] — the :class:`~._common.M
 * ``shear_stress_dphi``/``_dtheta``/``_dslip`` and ``energy_flux_dphi``/``_dtheta``/``_dslip``
   are the partial derivatives at fixed other arguments (analytic; the tests check them
   against central differences), for a Newton solver. ``linearization`` returns all of
-  them at once.
+  them at once. At Θ = 0 the Θ-derivatives are those of √Θ (infinite) where u_s > 0,
+  and Li & Benyahia's are undefined there (nan); a solver keeps Θ > 0.
 
 Each wall of a channel takes its own law object, so the two walls may differ (another
 law, or the same law with other constants).
@@ -381,7 +382,7 @@ class JohnsonJacksonWall(_WallLaw):
         # ∂r/∂Θ = −r/(2Θ): ∂φ′/∂Θ = −(r φ′_r)/(2Θ)
         with np.errstate(divide="ignore", invalid="ignore"):
             dsp = np.where(theta > 0, -slope / (2.0 * np.where(theta > 0, theta, 1.0)), 0.0)
-        return plain(b_theta / 6.0 * sp * u + b / 6.0 * dsp * u)
+            return plain(np.where(u > 0, b_theta / 6.0 * sp * u + b / 6.0 * dsp * u, 0.0))
 
     def shear_stress_dslip(self, phi, theta, slip_velocity, material, closure):
         """∂τ_w/∂u_s = B(φ′ + r φ′_r)/6 (B φ′/6 for constant φ′)."""
@@ -412,7 +413,7 @@ class JohnsonJacksonWall(_WallLaw):
         u = np.asarray(slip_velocity, dtype=float)
         with np.errstate(divide="ignore", invalid="ignore"):
             dsp = np.where(theta > 0, -slope / (2.0 * np.where(theta > 0, theta, 1.0)), 0.0)
-        work = (b_theta * sp + b * dsp) * u**2 / 6.0
+            work = np.where(u > 0, (b_theta * sp + b * dsp) * u**2 / 6.0, 0.0)
         return plain(work - 1.5 * b * (1.0 - self.wall_restitution**2) / 4.0)
 
     def energy_flux_dslip(self, phi, theta, slip_velocity, material, closure):
