@@ -364,6 +364,8 @@ class _Scaled:
             if k == 2 and _is_no_slip(wall):
                 continue
             hstep = 1e-6 * max(abs(x), 1e-8)
+            if k == 0:  # stay inside (0, φ_max): a cold wall can be nearly packed
+                hstep = 1e-6 * min(x, self.c.phi_max - x)
             args_p = [phi, theta, slip]
             args_m = [phi, theta, slip]
             args_p[k] = x + hstep
@@ -581,8 +583,11 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
             res[m + 1:2 * m - 1] = energy[1:-1]
             scale[m + 1:2 * m - 1] = float(np.max(np.abs(dflux) + heat + gam)) + 1e-300
         # walls' energy: κΘ'(0) + q_w0 = 0, κΘ'(1) − q_w1 = 0
-        (tw0, qw0), jw0 = sc.wall(wall0, phi[0], theta[0], us0)
-        (tw1, qw1), jw1 = sc.wall(wall1, phi[-1], theta[-1], us1)
+        try:
+            (tw0, qw0), jw0 = sc.wall(wall0, phi[0], theta[0], us0)
+            (tw1, qw1), jw1 = sc.wall(wall1, phi[-1], theta[-1], us1)
+        except InputError:  # a trial state outside a wall law's range: the line search steps back
+            return None
         res[m] = flux[0] + qw0
         res[2 * m - 1] = flux[-1] - qw1
         # against the conducted flux on the scale of the channel, κΘ/h (an adiabatic wall's row is a
