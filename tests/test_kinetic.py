@@ -114,3 +114,24 @@ def test_a_failure_says_why():
     with pytest.raises(SolverError, match="did not converge|stalled|no start"):
         solve_kinetic(haff_problem(gamma=1.0, delta=0.001, free_space=0.5, wall_restitution=0.5), n_points=32,
                       max_iterations=20)
+
+
+@pytest.mark.parametrize("name", ["fig3_plug", "fig2_dimple", "fig6_large"])
+def test_band_and_plug_are_the_eigen_solvers(name):
+    case = HAFF_CASES[name]
+    ref = grainflow.solve(**case)
+    s = solve_kinetic(haff_problem(**case), n_points=96)
+    assert abs(s.shear_band_thickness - ref.shear_band_thickness) <= 1e-4  # both found on a sampled grid
+    assert abs(s.plug_fraction() - ref.plug_fraction) <= 2e-4
+
+
+def test_si_outputs_are_the_balances_in_pascal_and_kilograms():
+    p = KineticProblem(closure("lun"), GRAINS, 0.02, 0.3, JohnsonJacksonWall(0.5, 0.9))
+    s = solve_kinetic(p, n_points=64)
+    weight = 2500.0 * 0.3 * 9.81 * 0.02  # rho_p phi_bar g h per unit wall area, carried by two walls
+    assert s.wall_shear_stress_si == pytest.approx(weight / 2, rel=1e-12)
+    q = s.discharge_si
+    yy = np.linspace(0, 1, 4001)
+    direct = 2500.0 * 0.02 * np.trapezoid(s.evaluate(yy, "solid_fraction") * s.evaluate(yy, "flow_velocity"), yy) \
+        * np.sqrt(9.81 * 0.02)
+    assert q == pytest.approx(direct, rel=1e-6)

@@ -274,6 +274,39 @@ class KineticSolution:
         """∫τ' = the weight carried by both walls, units ρ_b g h (1 unless at leading order, φ̄/φ_max … )."""
         return self.wall_stress + self.wall_stress_right
 
+    def _fine(self, name, points=20001):
+        yy = np.linspace(0.0, 1.0, points)
+        return yy, self.evaluate(yy, name)
+
+    @property
+    def shear_band_thickness(self) -> float:
+        """Distance from the wall y = 0 where U − U(0) first reaches 99 % of max U − U(0) (units of h)."""
+        yy, u = self._fine("flow_velocity")
+        rise = u - u[0]
+        k = int(np.argmax(rise >= 0.99 * rise.max()))
+        return float(yy[k])
+
+    def plug_fraction(self, threshold: float = 0.01) -> float:
+        """Fraction of the width where V < ``threshold`` × max V (grainflow's plug, as for Haff's model)."""
+        threshold = real("threshold", threshold, Interval(0.0, 1.0, lo_open=True, hi_open=True))
+        yy, theta = self._fine("log_granular_temperature")
+        v = np.exp(0.5 * theta)
+        return float(np.mean(v < threshold * v.max()))
+
+    @property
+    def discharge_si(self) -> float:
+        """Mass flux per unit channel depth, ρ_p ∫ φ u dy [kg s⁻¹ m⁻¹] (disks: ρ_p per area, so kg s⁻¹)."""
+        p = self.problem
+        _, _, _, w = _grid(self.y.size - 1)
+        u = self.flow_velocity * math.sqrt(p.gravity * p.channel_width)
+        return float(p.material.density * p.channel_width * (w @ (self.solid_fraction * u)))
+
+    @property
+    def wall_shear_stress_si(self) -> float:
+        """τ at the wall y = 0 [Pa]."""
+        p = self.problem
+        return self.wall_stress * p.bulk_density * p.gravity * p.channel_width
+
     @property
     def wall_pressure_si(self) -> float:
         """p at the walls [Pa]."""
