@@ -14,12 +14,13 @@ d = 3 is MFIX 21.3.2 ``model/calc_mu_s.f`` subroutine ``GT_PDE_GD`` (``press_sta
 (``nu0``, ``zeta0_star``) term by term (the tests write MFIX's expressions out). OpenFOAM
 v1912 has no Garzó–Dufty model. For d = 2 no code implements the theory; the paper's text
 was not available here, so the d-dimensional forms below (the 2^(d−2), 2^(2d+1)/(π(d + 2)),
-… structure of GD99) were checked by re-deriving each coefficient for d = 2 and d = 3
-from the Enskog equation: the collision frequencies ν_η*, ν_κ* and the
-collisional-transfer moments of the first-order Chapman–Enskog sources, computed exactly
-with a₂ to first order (the derivation reproduces every MFIX term at d = 3, and Gass's
-elastic disks at d = 2; see ``docs/closures.md``). It fixed two points of the earlier
-d-dimensional transcription:
+… structure of GD99) were checked by re-deriving the coefficients from the Enskog
+equation, computed exactly with a₂ to first order: for d = 2 the collision frequencies
+ν_η*, ν_κ* and the collisional-transfer moments of the first-order Chapman–Enskog sources
+of η_k*, κ_k*, μ_k* and of the fluxes behind γ* and κ*; for d = 3 the same moments of
+κ_k* and μ_k* and the 7c*/32 of κ*, which reproduce MFIX's terms (and at e = 1 the
+elastic limits, Gass's disks at d = 2); see ``docs/closures.md``. It fixed two points of
+the earlier d-dimensional transcription:
 
 * κ_k*: the c* part of the collisional transfer is (1 + e)c*/2 inside the bracket once
   MFIX's ½(p* − 1)c* and −(5/(3(1 + e)))c* pieces are combined (they cancel exactly at
