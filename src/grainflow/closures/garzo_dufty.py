@@ -17,8 +17,8 @@ was not available here, so the d-dimensional forms below (the 2^(d−2), 2^(2d+1
 … structure of GD99) were checked by re-deriving the coefficients from the Enskog
 equation, computed exactly with a₂ to first order: for d = 2 the collision frequencies
 ν_η*, ν_κ* and the collisional-transfer moments of the first-order Chapman–Enskog sources
-of η_k*, κ_k*, μ_k* and of the fluxes behind γ* and κ*; for d = 3 the same moments of
-κ_k* and μ_k* and the 7c*/32 of κ*, which reproduce MFIX's terms (and at e = 1 the
+of η_k*, κ_k*, μ_k* and of the fluxes behind γ* and κ*; for d = 3 ν_κ*, the same moments
+of η_k*, κ_k* and μ_k* and the 7c*/32 of κ*, which reproduce MFIX's terms (and at e = 1 the
 elastic limits, Gass's disks at d = 2); see ``docs/closures.md``. It fixed two points of
 the earlier d-dimensional transcription:
 
