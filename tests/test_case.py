@@ -27,7 +27,9 @@ def test_init_file_is_the_schema_and_runs(tmp_path):
     assert p.returncode == 0, p.stderr
     d = json.loads(p.stdout)
     ref = grainflow.solve(gamma=0.1, delta=0.01, free_space=0.1, wall_restitution=0.69)
-    assert d["pressure"] == ref.pressure and d["plug_fraction"] == ref.plug_fraction
+    # the same solve; another process may sum in another order (threads), so equal to round-off
+    assert d["pressure"] == pytest.approx(ref.pressure, rel=1e-13, abs=0)
+    assert d["plug_fraction"] == pytest.approx(ref.plug_fraction, rel=1e-13, abs=0)
     assert _cli("init", str(path)).returncode == 2  # no silent overwrite
 
 

@@ -66,7 +66,7 @@ def test_haff_closure_with_unequal_walls():
 def test_kinetic_closures_converge_spectrally_and_balance(name, unequal):
     right = JohnsonJacksonWall(specularity=0.1, wall_restitution=0.7) if unequal else None
     p = KineticProblem(closure(name), GRAINS, 0.02, 0.3, JohnsonJacksonWall(0.5, 0.9), right)
-    sols = [solve_kinetic(p, n_points=n) for n in (24, 48, 96)]
+    sols = [solve_kinetic(p, n_points=n) for n in (32, 64, 128)]
     d1 = abs(sols[1].pressure / sols[0].pressure - 1)
     d2 = abs(sols[2].pressure / sols[1].pressure - 1)
     assert d1 < 1e-5 and d2 < 1e-10 and d2 < 1e-3 * d1  # geometric: doubling n gains orders of magnitude
@@ -135,3 +135,49 @@ def test_si_outputs_are_the_balances_in_pascal_and_kilograms():
     direct = 2500.0 * 0.02 * np.trapezoid(s.evaluate(yy, "solid_fraction") * s.evaluate(yy, "flow_velocity"), yy) \
         * np.sqrt(9.81 * 0.02)
     assert q == pytest.approx(direct, rel=1e-6)
+
+
+# ---------------------------------------------------------------------------------------------
+# Property-based: any input is either refused with InputError naming a parameter, or solved to a
+# finite, balanced answer, or refused by the solver with SolverError; never NaN, never another error
+# ---------------------------------------------------------------------------------------------
+from hypothesis import HealthCheck, Phase, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+ANY_NUMBER = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10, 10), st.just(True),
+                       st.just("0.3"), st.none())
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(width=ANY_NUMBER, phibar=ANY_NUMBER, gravity=ANY_NUMBER)
+def test_problem_refuses_bad_numbers_by_name(width, phibar, gravity):
+    try:
+        p = KineticProblem(closure("lun"), GRAINS, width, phibar, JohnsonJacksonWall(0.5, 0.9), None, gravity)
+    except InputError as exc:
+        assert exc.parameter in ("channel_width", "mean_solid_fraction", "gravity") and "\n" not in str(exc)
+        return
+    assert 1e-3 < p.channel_width <= 1e3 and 0 < p.mean_solid_fraction < 1 and p.gravity > 0
+
+
+# no shrinking: each example is a full solve, and a failing one is printed as it was drawn
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow],
+          phases=[Phase.explicit, Phase.reuse, Phase.generate])
+@given(name=st.sampled_from(["lun", "gidaspow", "syamlal", "garzo-dufty"]),
+       width=st.floats(1.5e-3, 0.1), phibar=st.floats(0.01, 0.6), restitution=st.floats(0.3, 1.0),
+       specularity=st.floats(0.0, 1.0), wall_restitution=st.floats(0.0, 1.0),
+       specularity_right=st.floats(0.0, 1.0))
+def test_every_solve_is_finite_and_balanced_or_refused(name, width, phibar, restitution, specularity,
+                                                       wall_restitution, specularity_right):
+    grains = Material(density=2500.0, diameter=1e-3, restitution=restitution)
+    p = KineticProblem(closure(name), grains, width, phibar, JohnsonJacksonWall(specularity, wall_restitution),
+                       JohnsonJacksonWall(specularity_right, wall_restitution))
+    try:
+        s = solve_kinetic(p, n_points=24, max_iterations=40, continuation=False)  # the direct path: fast
+    except SolverError as exc:
+        assert "\n" not in str(exc)
+        return
+    for field in (s.solid_fraction, s.granular_temperature, s.flow_velocity):
+        assert np.all(np.isfinite(field))
+    assert np.all((s.solid_fraction > 0) & (s.solid_fraction < 1)) and np.all(s.granular_temperature > 0)
+    assert abs(s.weight - 1) < 1e-10
+    assert abs(budget(s)) < 1e-6

@@ -426,6 +426,11 @@ def _initial_guess(problem: KineticProblem, sc: _Scaled, y, imat, w):
     return phi, np.full(n, math.log(theta))
 
 
+#: largest relative energy-budget residual of an accepted solution (resolved profiles close it to 1e-13;
+#: 24 points on a 20-grain channel to 1e-7)
+BUDGET_TOLERANCE = 1e-6
+
+
 def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-10, max_iterations: int = 100,
                   start: KineticSolution | None = None, continuation: bool = True) -> KineticSolution:
     r"""Steady fully developed flow of a :class:`KineticProblem`.
@@ -454,7 +459,9 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
     Raises
     ------
     SolverError
-        No converged solution: the message says where Newton stopped and the residual.
+        No converged solution (the message says where Newton stopped and the residual), or an
+        unresolved one: the discrete energy budget (shear heating + slip work = dissipation +
+        wall losses) must close to :data:`BUDGET_TOLERANCE`.
     """
     from ..validate import integer
 
@@ -468,11 +475,16 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
     # ln Θ converges slowly); keep the log form's answer where the polish cannot improve it
     try:
         polished = _newton(problem, n, tol, max_iterations, sol, "linear")
-        return dataclasses.replace(polished, iterations=sol.iterations + polished.iterations)
+        sol = dataclasses.replace(polished, iterations=sol.iterations + polished.iterations)
     except SolverError:
-        if sol.residual > 1e-6:
-            raise
-        return sol
+        pass  # the log form's answer, if it passes the check below
+    # verified: the discrete energy budget closes only where the profiles are resolved
+    closure_error = abs(sol.shear_heating + sol.wall_slip_work - sol.collisional_dissipation
+                        - sol.wall_loss) / max(sol.shear_heating, 1e-300)
+    if not closure_error < BUDGET_TOLERANCE:
+        raise SolverError(f"the profiles are not resolved with n_points = {n}: the energy budget closes only to "
+                          f"{closure_error:.1e} of the shear heating (allowed {BUDGET_TOLERANCE:g}); use more points")
+    return sol
 
 
 def _robust(problem, n, max_iterations, start, continuation):
@@ -565,6 +577,18 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
         return (x[:m], x[m:2 * m], x[idx_p], x[idx_t], x[idx_u0] if slip0 else 0.0, x[idx_u1] if slip1 else 0.0)
 
     def system(x, want_jacobian=True):
+        """The residual, row scales and Jacobian at x; None where x is outside the model's range."""
+        try:
+            with np.errstate(all="ignore"):
+                out = _system(x, want_jacobian)
+        except (ArithmeticError, InputError):  # overflow, or a state a closure refuses: step back
+            return None
+        if out is None or not (np.all(np.isfinite(out[0])) and np.all(np.isfinite(out[1]))
+                               and (out[2] is None or np.all(np.isfinite(out[2])))):
+            return None
+        return out
+
+    def _system(x, want_jacobian=True):
         zeta, z, pres, tau0, us0, us1 = unpack(x)
         if np.any(zeta >= 0) or pres <= 0 or not (np.all(np.isfinite(z)) and np.all(np.isfinite(zeta))):
             return None
@@ -732,12 +756,14 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
         lam = min(lam, float(np.min(room)), 2.0 / max(float(np.max(np.abs(step[:2 * m]))), 1e-300))
         if step[idx_p] < 0:
             lam = min(lam, -0.9 * x[idx_p] / step[idx_p])
-        merit = float(np.linalg.norm(res / scale))
+        with np.errstate(all="ignore"):
+            merit = float(np.linalg.norm(res / scale))
         while True:
             trial = x + lam * step
             new = system(trial)
             if new is not None:
-                new_merit = float(np.linalg.norm(new[0] / scale))
+                with np.errstate(all="ignore"):
+                    new_merit = float(np.linalg.norm(new[0] / scale))
                 if new_merit < (1.0 - 1e-4 * lam) * merit or lam < 1e-10:
                     break
             lam *= 0.5
