@@ -35,6 +35,7 @@ of the weight there).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -43,9 +44,10 @@ import numpy as np
 from numpy.polynomial import chebyshev as _cheb
 
 from ..closures import Material
-from ..closures.bundle import Closure
+from ..closures.bundle import Closure, ZeroCoefficient
+from ..closures.frictional import NoFriction
 from ..closures.haff import HaffGap
-from ..closures.walls import HaffNoSlip, HuiPartialSlip, JohnsonJacksonWall
+from ..closures.walls import HaffNoSlip, HuiPartialSlip, JohnsonJacksonWall, _WallLaw, available_wall_laws
 from ..errors import InputError, SolverError
 from ..validate import Interval, real
 
@@ -94,7 +96,7 @@ class LeadingOrderHaffGap(HaffGap):
 
 
 def _is_no_slip(wall) -> bool:
-    return type(wall) is HaffNoSlip
+    return wall.kind == "no-slip"
 
 
 @dataclass(frozen=True)
@@ -148,14 +150,35 @@ class KineticProblem:
             w = getattr(self, name)
             if w is None and name == "wall_right":
                 continue
-            if not isinstance(w, (HaffNoSlip, JohnsonJacksonWall)):
-                raise InputError(name, "HaffNoSlip, HuiPartialSlip or JohnsonJacksonWall", w)
+            if not isinstance(w, _WallLaw):
+                raise InputError(name, "a wall law of grainflow.closures (grainflow.closures.wall_law(name): "
+                                 + ", ".join(available_wall_laws()) + ")", w)
         if not isinstance(self.leading_order, (bool, np.bool_)):
             raise InputError("leading_order", "true or false", self.leading_order)
 
     @property
     def walls(self):
         return self.wall, self.wall if self.wall_right is None else self.wall_right
+
+    @property
+    def symmetric(self) -> bool:
+        """Both walls the same law with the same values."""
+        return self.wall_right is None or self.wall_right == self.wall
+
+    def to_dict(self) -> dict:
+        """The problem as plain JSON-ready values: closure and its sub-models, grains, channel, walls."""
+        c = self.closure
+        closure = {"name": c.name or "custom", "dimension": c.dimension, "max_packing": float(c.phi_max)}
+        for role in ("radial", "pressure_model", "viscosity_model", "conductivity_model", "dissipation_model",
+                     "frictional", "dufour_model"):
+            closure[role.removesuffix("_model")] = _describe(getattr(c, role))
+        walls = [_describe(w) for w in self.walls]
+        m = self.material
+        return {"closure": closure,
+                "material": {"density": m.density, "diameter": m.diameter, "restitution": m.restitution},
+                "channel_width": self.channel_width, "mean_solid_fraction": self.mean_solid_fraction,
+                "gravity": self.gravity, "leading_order": bool(self.leading_order),
+                "wall": walls[0], "wall_right": walls[1]}
 
     @property
     def delta(self) -> float:
@@ -166,6 +189,23 @@ class KineticProblem:
     def bulk_density(self) -> float:
         """ρ_b [kg m⁻³]: ρ_p φ̄ (ρ_p φ_max at Haff's leading order), the unit of the dimensionless stresses."""
         return self.material.density * (self.closure.phi_max if self.leading_order else self.mean_solid_fraction)
+
+
+def _describe(model) -> dict:
+    """A sub-model or wall law as {"model": its name or class, field: value, ...} (plain values)."""
+    out = {"model": getattr(model, "name", None) or type(model).__name__}
+    if dataclasses.is_dataclass(model):
+        for f in dataclasses.fields(model):
+            v = getattr(model, f.name)
+            if isinstance(v, (bool, np.bool_)):
+                out[f.name] = bool(v)
+            elif isinstance(v, (int, float, np.floating, np.integer)):
+                out[f.name] = float(v) if isinstance(v, (float, np.floating)) else int(v)
+            elif v is None or isinstance(v, str):
+                out[f.name] = v
+            else:
+                out[f.name] = _describe(v)
+    return out
 
 
 def haff_problem(gamma, delta, free_space, wall_restitution, t=1.0, q=1.0, r=1.0, a=1.0, b=1.0,
@@ -219,6 +259,63 @@ def _grid(n: int):
 # ---------------------------------------------------------------------------------------------
 # Result
 # ---------------------------------------------------------------------------------------------
+#: Scalar outputs of a kinetic solution: name -> (description, units). The names shared with
+#: :data:`grainflow.SCALARS` (Haff's eigen-solver) mean the same thing.
+KINETIC_SCALARS = {
+    "pressure": ("wall pressure P = (p + p_f)/(rho_b g h), uniform across the channel", "1"),
+    "wall_stress": ("shear stress on the wall Y = 0, tau(0)/(rho_b g h)", "1"),
+    "wall_stress_right": ("shear stress on the wall Y = 1, -tau(1)/(rho_b g h)", "1"),
+    "weight": ("wall_stress + wall_stress_right: the weight carried, units rho_b g h (1 when rho_b is the mean density)", "1"),
+    "zero_stress_position": ("where the shear stress vanishes and U is largest, from the wall Y = 0 (units of h)", "1"),
+    "wall_stress_ratio": ("wall shear stress over wall pressure at Y = 0", "1"),
+    "wall_stress_ratio_right": ("wall shear stress over wall pressure at Y = 1", "1"),
+    "wall_solid_fraction": ("solid fraction at the wall Y = 0", "1"),
+    "wall_solid_fraction_right": ("solid fraction at the wall Y = 1", "1"),
+    "center_solid_fraction": ("solid fraction on the centreline", "1"),
+    "max_solid_fraction": ("largest solid fraction", "1"),
+    "wall_granular_temperature": ("granular temperature Theta/(g h) at the wall Y = 0", "1"),
+    "wall_granular_temperature_right": ("granular temperature Theta/(g h) at the wall Y = 1", "1"),
+    "center_granular_temperature": ("granular temperature Theta/(g h) on the centreline", "1"),
+    "wall_thermal_velocity": ("thermal velocity V = sqrt(D Theta/(g h)) at the wall Y = 0", "1"),
+    "wall_thermal_velocity_right": ("thermal velocity V at the wall Y = 1", "1"),
+    "center_thermal_velocity": ("thermal velocity V on the centreline", "1"),
+    "max_thermal_velocity": ("largest V", "1"),
+    "wall_slip_velocity": ("U at the wall Y = 0 (0 without slip), u/sqrt(g h)", "1"),
+    "wall_slip_velocity_right": ("U at the wall Y = 1 (0 without slip)", "1"),
+    "center_flow_velocity": ("U on the centreline", "1"),
+    "max_flow_velocity": ("largest U", "1"),
+    "mean_flow_velocity": ("width mean of U, (1/h) int u dy / sqrt(g h)", "1"),
+    "mass_flow_velocity": ("grain-weighted mean of U, int phi u dy / (int phi dy sqrt(g h))", "1"),
+    "shear_band_thickness": ("distance from the wall Y = 0 where U - U(0) first reaches 99% of max U - U(0) (units of h)", "1"),
+    "shear_band_thickness_grains": ("shear-band thickness at the wall Y = 0 in grain diameters", "1"),
+    "plug_fraction": ("fraction of the width where V < 0.01 max V", "1"),
+    "yielded_fraction": ("fraction of the width where the grains shear (1 without a yield stress)", "1"),
+    "shear_heating": ("integrated shear heating by the kinetic stress, units rho_b (g h)^(3/2)", "1"),
+    "frictional_work": ("integrated work of the frictional (enduring-contact) stress: heat, not fluctuation energy", "1"),
+    "collisional_dissipation": ("integrated collisional dissipation, units rho_b (g h)^(3/2)", "1"),
+    "wall_slip_work": ("work of the wall stresses against the slip: slip heating of the grains, units rho_b (g h)^(3/2)", "1"),
+    "wall_loss": ("energy taken by both walls' collisions, units rho_b (g h)^(3/2)", "1"),
+    "budget_error": ("|shear heating + slip work - dissipation - wall loss| / shear heating", "1"),
+    "wall_pressure_si": ("wall pressure [Pa]", "Pa"),
+    "wall_shear_stress_si": ("shear stress on the wall Y = 0 [Pa]", "Pa"),
+    "wall_shear_stress_right_si": ("shear stress on the wall Y = 1 [Pa]", "Pa"),
+    "discharge_si": ("mass flow per unit channel depth, rho_p int phi u dy [kg s^-1 m^-1; disks kg s^-1]", "kg s^-1 m^-1"),
+    "mean_flow_velocity_si": ("width mean of u [m/s]", "m s^-1"),
+    "wall_slip_velocity_si": ("slip velocity at the wall Y = 0 [m/s]", "m s^-1"),
+    "center_flow_velocity_si": ("u on the centreline [m/s]", "m s^-1"),
+    "residual": ("largest scaled residual of the collocated equations", "1"),
+    "iterations": ("Newton iterations (all stages)", "1"),
+}
+#: Profiles of a kinetic solution (columns of its CSV)
+KINETIC_PROFILES = {
+    "y": "position across the channel, y/h",
+    "solid_fraction": "solid fraction phi",
+    "granular_temperature": "Theta/(g h)",
+    "thermal_velocity": "V = sqrt(D Theta/(g h))",
+    "flow_velocity": "U = u/sqrt(g h)",
+    "shear_stress": "tau/(rho_b g h)",
+}
+
 @dataclass(frozen=True, eq=False)
 class KineticSolution:
     r"""Steady solution of a :class:`KineticProblem` (dimensionless unless the name says SI).
@@ -251,6 +348,10 @@ class KineticSolution:
     iterations: int
     log_free_volume: np.ndarray = None
     log_granular_temperature: np.ndarray = None
+    #: ∫τ_f γ̇ dy, the work of the frictional stress (heat, not fluctuation energy), units ρ_b (gh)^(3/2)
+    frictional_work: float = 0.0
+    #: fraction of the width where the grains shear (|τ| above the frictional yield stress)
+    yielded_fraction: float = 1.0
 
     @property
     def thermal_velocity(self) -> np.ndarray:
@@ -313,6 +414,126 @@ class KineticSolution:
         p = self.problem
         return self.pressure * p.bulk_density * p.gravity * p.channel_width
 
+    @property
+    def wall_shear_stress_right_si(self) -> float:
+        """Shear stress on the wall y = h [Pa]."""
+        p = self.problem
+        return self.wall_stress_right * p.bulk_density * p.gravity * p.channel_width
+
+    @property
+    def warnings(self) -> tuple:
+        """Where the solution leaves the closure's range of validity (empty if nowhere)."""
+        out = []
+        phi_max = self.problem.closure.phi_max
+        top = float(np.max(self.solid_fraction))
+        if top > 0.999 * phi_max:
+            out.append(f"the solid fraction reaches {top:.6g}, within 0.1 % of the closure's packing {phi_max:g}: "
+                       "kinetic theory without a frictional stress is a limit here, not a model")
+        low = self.problem.delta * 10.0
+        if self.shear_band_thickness < low and self.plug_fraction(0.01) > 0:
+            out.append("the shear band is thinner than 10 grains: a continuum model is at its limit")
+        return tuple(out)
+
+    @functools.cached_property
+    def scalars(self) -> dict:
+        """Every scalar of :data:`KINETIC_SCALARS` by name."""
+        p = self.problem
+        vel = math.sqrt(p.gravity * p.channel_width)
+        _, _, _, w = _grid(self.y.size - 1)
+        v = self.thermal_velocity
+        mid = lambda name: float(self.evaluate(0.5, name))  # noqa: E731
+        band = self.shear_band_thickness
+        out = {
+            "pressure": self.pressure, "wall_stress": self.wall_stress, "wall_stress_right": self.wall_stress_right,
+            "weight": self.weight, "zero_stress_position": self.zero_stress_position,
+            "wall_stress_ratio": self.wall_stress / self.pressure,
+            "wall_stress_ratio_right": self.wall_stress_right / self.pressure,
+            "wall_solid_fraction": float(self.solid_fraction[0]),
+            "wall_solid_fraction_right": float(self.solid_fraction[-1]),
+            "center_solid_fraction": mid("solid_fraction"),
+            "max_solid_fraction": float(np.max(self._fine("solid_fraction")[1])),
+            "wall_granular_temperature": float(self.granular_temperature[0]),
+            "wall_granular_temperature_right": float(self.granular_temperature[-1]),
+            "center_granular_temperature": math.exp(mid("log_granular_temperature")),
+            "wall_thermal_velocity": float(v[0]), "wall_thermal_velocity_right": float(v[-1]),
+            "center_thermal_velocity": math.sqrt(p.closure.dimension * math.exp(mid("log_granular_temperature"))),
+            "max_thermal_velocity": math.sqrt(p.closure.dimension
+                                              * math.exp(float(np.max(self._fine("log_granular_temperature")[1])))),
+            "wall_slip_velocity": self.wall_slip_velocity, "wall_slip_velocity_right": self.wall_slip_velocity_right,
+            "center_flow_velocity": mid("flow_velocity"),
+            "max_flow_velocity": float(np.max(self._fine("flow_velocity")[1])),
+            "mean_flow_velocity": self.mean_flow_velocity,
+            "mass_flow_velocity": float(w @ (self.solid_fraction * self.flow_velocity) / (w @ self.solid_fraction)),
+            "shear_band_thickness": band, "shear_band_thickness_grains": band / p.delta,
+            "plug_fraction": self.plug_fraction(0.01), "yielded_fraction": self.yielded_fraction,
+            "shear_heating": self.shear_heating, "frictional_work": self.frictional_work,
+            "collisional_dissipation": self.collisional_dissipation, "wall_slip_work": self.wall_slip_work,
+            "wall_loss": self.wall_loss, "budget_error": self.budget_error,
+            "wall_pressure_si": self.wall_pressure_si, "wall_shear_stress_si": self.wall_shear_stress_si,
+            "wall_shear_stress_right_si": self.wall_shear_stress_right_si, "discharge_si": self.discharge_si,
+            "mean_flow_velocity_si": self.mean_flow_velocity * vel,
+            "wall_slip_velocity_si": self.wall_slip_velocity * vel,
+            "center_flow_velocity_si": mid("flow_velocity") * vel,
+            "residual": self.residual, "iterations": self.iterations,
+        }
+        if tuple(out) != tuple(KINETIC_SCALARS):  # one list of names, documented once
+            raise RuntimeError("KineticSolution.scalars and KINETIC_SCALARS disagree")
+        return out
+
+    @property
+    def budget_error(self) -> float:
+        """|shear heating + slip work − dissipation − wall loss| / shear heating (0 for a resolved solution)."""
+        return abs(self.shear_heating + self.wall_slip_work - self.collisional_dissipation
+                   - self.wall_loss) / max(self.shear_heating, 1e-300)
+
+    def to_dict(self) -> dict:
+        """Problem, scalars, warnings and profiles as plain JSON-ready Python objects."""
+        out = {"parameters": self.problem.to_dict(), "method": "kinetic"}
+        out.update({k: (float(v) if math.isfinite(v) else None) for k, v in self.scalars.items()})
+        out["warnings"] = list(self.warnings)
+        for name in KINETIC_PROFILES:
+            out[name] = [float(v) for v in getattr(self, name)]
+        return out
+
+    def to_json(self, **kw) -> str:
+        import json
+
+        return json.dumps(self.to_dict(), allow_nan=False, **kw)
+
+    def to_csv(self, path) -> None:
+        """Profiles as CSV columns (:data:`KINETIC_PROFILES`) after ``#`` lines with the problem and scalars."""
+        import csv
+        import json
+
+        with open(path, "w", newline="") as fh:
+            fh.write("# grainflow kinetic-theory channel: y = y/h, solid_fraction phi, granular_temperature "
+                     "Theta/(g h), thermal_velocity V and flow_velocity U in sqrt(g h), shear_stress in rho_b g h\n")
+            fh.write(f"# problem = {json.dumps(self.problem.to_dict())}\n")
+            for k, v in self.scalars.items():
+                fh.write(f"# {k} = {v!r}\n")
+            w = csv.writer(fh)
+            w.writerow(list(KINETIC_PROFILES))
+            for row in zip(*(getattr(self, n) for n in KINETIC_PROFILES)):
+                w.writerow([repr(float(v)) for v in row])
+
+    def summary(self) -> str:
+        """Readable multi-line summary."""
+        p = self.problem
+        walls = [_describe(w) for w in p.walls]
+        wall_text = lambda d: d["model"] + "(" + ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"  # noqa: E731
+                                                            for k, v in d.items() if k != "model" and v is not None) + ")"
+        head = (f"grainflow kinetic channel: closure {p.closure.name or 'custom'} (d = {p.closure.dimension}, "
+                f"max packing {p.closure.phi_max:g}, friction {getattr(p.closure.frictional, 'name', 'custom')}), "
+                f"h = {p.channel_width:g} m = {1 / p.delta:g} d, mean solid fraction {p.mean_solid_fraction:g}, "
+                f"e = {p.material.restitution:g}; wall {wall_text(walls[0])}"
+                + ("" if p.symmetric else f", wall at Y = 1 {wall_text(walls[1])}"))
+        lines = [head]
+        width = max(len(k) for k in KINETIC_SCALARS)
+        for k, (text, _) in KINETIC_SCALARS.items():
+            lines.append(f"  {k:{width}s}  {self.scalars[k]:>17.10g}   {text}")
+        lines += [f"  WARNING: {w}" for w in self.warnings]
+        return "\n".join(lines)
+
     def evaluate(self, y, name):
         """A profile at other points (the Chebyshev interpolant)."""
         n = self.y.size - 1
@@ -344,6 +565,45 @@ class _FrozenRadial:
         return self.dg0_values + 0.0 * p
 
 
+def _friction_kind(frictional):
+    """("none" | "linear" | "coulomb", sin ϕ, τ_OF [s]) of a frictional model in simple shear.
+
+    τ_f = μ_f γ̇ with μ_f = τ_OF p_f sin ϕ (OpenFOAM's Johnson–Jackson, "linear"), or the
+    Coulomb yield stress τ_f = p_f sin ϕ sign(γ̇) (Schaeffer, OpenFOAM's
+    JohnsonJacksonSchaeffer, Johnson–Jackson's own: "coulomb").
+    """
+    if isinstance(frictional, NoFriction):
+        return "none", 0.0, 0.0
+    if not hasattr(frictional, "sin_friction"):
+        raise InputError("frictional", "NoFriction, JohnsonJacksonFriction or SchaefferFriction "
+                         "(a model whose simple-shear stress the solver can invert)", type(frictional).__name__)
+    if getattr(frictional, "viscosity_form", "coulomb") == "openfoam":
+        return "linear", frictional.sin_friction, float(frictional.openfoam_time_scale)
+    return "coulomb", frictional.sin_friction, 0.0
+
+
+def _shear_rate(tau, co):
+    """γ̇ from the stress τ = μγ̇ + τ_f(φ, γ̇), and ∂γ̇/∂τ, ∂γ̇/∂φ, ∂γ̇/∂Θ̂ (solver units).
+
+    Linear frictional viscosity: γ̇ = τ/(μ + μ_f). Coulomb yield Y: γ̇ = sign(τ) max(|τ| − Y, 0)/μ,
+    zero where the grains do not yield (a plug); the kink at the yield surface makes Newton
+    semismooth there, which converges as long as the yield surface stays between points.
+    """
+    mu = co["viscosity"]
+    if "yield" not in co:
+        rate = tau / mu
+        return rate, 1.0 / mu, -rate * co["viscosity_phi"] / mu, -rate * co["viscosity_theta"] / mu
+    visc = mu + co["frictional_viscosity"]
+    excess = np.abs(tau) - co["yield"]
+    moving = excess > 0
+    rate = np.where(moving, np.sign(tau) * excess, 0.0) / visc
+    d_tau = np.where(moving, 1.0 / visc, 0.0)
+    d_phi = np.where(moving, -np.sign(tau) * co["yield_phi"] / visc, 0.0) \
+        - rate * (co["viscosity_phi"] + co["frictional_viscosity_phi"]) / visc
+    d_theta = -rate * co["viscosity_theta"] / visc
+    return rate, d_tau, d_phi, d_theta
+
+
 class _Scaled:
     """Closure coefficients in the solver's units at (φ, Θ̂), with their derivatives."""
 
@@ -358,7 +618,12 @@ class _Scaled:
         self.visc_unit = rho * h * math.sqrt(g * h)      # μ and κ
         self.diss_unit = rho * g * math.sqrt(g * h)      # Γ
         self.flux_unit = rho * (g * h) ** 1.5            # wall energy fluxes
+        self.dufour_unit = self.flux_unit * h            # μ_φ: flux per unit gradient of φ in y/h
         self.vel_unit = math.sqrt(g * h)
+        self.has_dufour = not isinstance(problem.closure.dufour_model, ZeroCoefficient)
+        self.friction, self.sin_friction, self.friction_time = _friction_kind(problem.closure.frictional)
+        # OpenFOAM's Johnson–Jackson μ_f = τ_OF p_f sin ϕ: τ_OF [s] in units of sqrt(h/g)
+        self.friction_time *= self.sin_friction / math.sqrt(h / g)
 
     def coefficients(self, phi, theta, free_volume=None):
         """Scaled coefficients at (φ, Θ̂); with ``free_volume`` ε = 1 − φ/φ_max, g0 is taken from ε
@@ -375,9 +640,23 @@ class _Scaled:
             out[role] = model.value(phi, th, m, radial) / unit
             out[role + "_phi"] = model.d_dphi(phi, th, m, radial) / unit
             out[role + "_theta"] = model.d_dtheta(phi, th, m, radial) / unit * self.theta_unit
+        if self.has_dufour:  # q = −κΘ' − μ_φ φ': μ_φ in units of the flux times h
+            model = c.dufour_model
+            out["dufour"] = model.value(phi, th, m, radial) / self.dufour_unit
+            out["dufour_phi"] = model.d_dphi(phi, th, m, radial) / self.dufour_unit
+            out["dufour_theta"] = model.d_dtheta(phi, th, m, radial) / self.dufour_unit * self.theta_unit
         pf = np.asarray(c.frictional_pressure(phi), dtype=float) / self.stress_unit
+        dpf = np.asarray(c.frictional.dpressure_dphi(phi), dtype=float) / self.stress_unit
         out["frictional"] = pf
-        out["frictional_phi"] = np.asarray(c.frictional.dpressure_dphi(phi), dtype=float) / self.stress_unit
+        out["frictional_phi"] = dpf
+        # the frictional shear stress τ_f = Y sign(γ̇) + μ_f γ̇ (simple shear), in the solver's units
+        if self.friction == "linear":
+            out["yield"] = out["yield_phi"] = 0.0 * pf
+            out["frictional_viscosity"] = self.friction_time * pf
+            out["frictional_viscosity_phi"] = self.friction_time * dpf
+        elif self.friction == "coulomb":
+            out["yield"], out["yield_phi"] = self.sin_friction * pf, self.sin_friction * dpf
+            out["frictional_viscosity"] = out["frictional_viscosity_phi"] = 0.0 * pf
         return out
 
     def wall(self, wall, phi, theta, slip):
@@ -432,7 +711,7 @@ BUDGET_TOLERANCE = 1e-6
 
 
 def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-10, max_iterations: int = 100,
-                  start: KineticSolution | None = None, continuation: bool = True) -> KineticSolution:
+                  start: KineticSolution | None = None, continuation: bool = True, sources=None) -> KineticSolution:
     r"""Steady fully developed flow of a :class:`KineticProblem`.
 
     Parameters
@@ -451,6 +730,14 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
         When Newton fails from the start, continue from a narrow channel (h = 10 d, where the
         grains are well mixed and the uniform start is good) to the requested width in steps
         of ln h, halving a step that fails. ``False``: one Newton solve from the start.
+    sources : callable, optional
+        Source terms, for manufactured solutions (verification): ``sources(y)`` at the points
+        Y returns a dict with any of ``"normal_stress"`` S_p (p + p_f + S_p = P),
+        ``"shear_stress"`` S_τ (τ = τ_0 − ∫φ + S_τ), ``"energy"`` S_e ((κΘ' + μ_φφ')' + μγ̇² − Γ
+        + S_e = 0), arrays in the solver's units, and the numbers ``"wall_flux"``,
+        ``"wall_flux_right"`` (added to q_w) and ``"wall_stress"``, ``"wall_stress_right"``
+        (added to τ_w). A forced problem is solved without continuation and without the
+        budget check (its budget has the sources in it).
 
     Returns
     -------
@@ -470,28 +757,29 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
     max_iterations = integer("max_iterations", max_iterations, 1, 10000)
     if not isinstance(problem, KineticProblem):
         raise InputError("problem", "a grainflow.steady.kinetic.KineticProblem", problem)
-    sol = _robust(problem, n, max_iterations, start, continuation)
+    if sources is not None and not callable(sources):
+        raise InputError("sources", "a function of the points y returning a dict of source terms", sources)
+    sol = _robust(problem, n, max_iterations, start, continuation and sources is None, sources)
     # polish in the linear form (the polynomial through Θ: spectral accuracy where the log form's
     # ln Θ converges slowly); keep the log form's answer where the polish cannot improve it
     try:
-        polished = _newton(problem, n, tol, max_iterations, sol, "linear")
+        polished = _newton(problem, n, tol, max_iterations, sol, "linear", sources)
         sol = dataclasses.replace(polished, iterations=sol.iterations + polished.iterations)
     except SolverError:
         pass  # the log form's answer, if it passes the check below
     # verified: the discrete energy budget closes only where the profiles are resolved
-    closure_error = abs(sol.shear_heating + sol.wall_slip_work - sol.collisional_dissipation
-                        - sol.wall_loss) / max(sol.shear_heating, 1e-300)
-    if not closure_error < BUDGET_TOLERANCE:
+    closure_error = sol.budget_error
+    if sources is None and not closure_error < BUDGET_TOLERANCE:
         raise SolverError(f"the profiles are not resolved with n_points = {n}: the energy budget closes only to "
                           f"{closure_error:.1e} of the shear heating (allowed {BUDGET_TOLERANCE:g}); use more points")
     return sol
 
 
-def _robust(problem, n, max_iterations, start, continuation):
+def _robust(problem, n, max_iterations, start, continuation, sources=None):
     """The log form, with continuation in the channel width if the direct solve fails."""
     tol = 1e-9
     try:
-        return _newton(problem, n, tol, max_iterations, start)
+        return _newton(problem, n, tol, max_iterations, start, "log", sources)
     except SolverError as first:
         if not continuation or start is not None:
             raise
@@ -527,9 +815,11 @@ def _robust(problem, n, max_iterations, start, continuation):
     return sol
 
 
-def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, start, form: str = "log"):
+def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, start, form: str = "log",
+            sources=None):
     """One damped Newton solve of the collocated system (see :func:`solve_kinetic`)."""
     y, dmat, imat, w = _grid(n)
+    src = _sources_at(sources, y)
     d2mat = dmat @ dmat
     sc = _Scaled(problem)
     wall0, wall1 = problem.walls
@@ -600,17 +890,25 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
         theta = np.exp(z)
         co = sc.coefficients(phi, theta, eps)
         if lo:
-            tau = tau0 - phi_max * rho_ratio * y
+            tau = tau0 - phi_max * rho_ratio * y + src["shear_stress"]
             dtau_dphi = np.zeros((m, m))
         else:
-            tau = tau0 - rho_ratio * (imat @ phi)
+            tau = tau0 - rho_ratio * (imat @ phi) + src["shear_stress"]
             dtau_dphi = -rho_ratio * imat
         mu, kap, gam = co["viscosity"], co["conductivity"], co["dissipation"]
         dz = dmat @ z
         # Θ' from ln Θ (log form) or from Θ itself (linear form: the polynomial through Θ)
         dth = theta * dz if form == "log" else dmat @ theta
         flux = kap * dth
-        heat = tau**2 / mu
+        if sc.has_dufour:  # the φ-gradient heat flux: q = −κΘ' − μ_φ φ'
+            dphi_y = dmat @ phi
+            dufour_flux = co["dufour"] * dphi_y
+            flux = flux + dufour_flux
+            d_dufour = dmat @ dufour_flux
+        # the kinetic stress's work μγ̇² heats the fluctuations; the frictional stress's work is heat
+        # (OpenFOAM's ThetaEqn takes the kinetic viscosity alone)
+        rate, rate_tau, rate_phi, rate_theta = _shear_rate(tau, co)
+        heat = mu * rate**2
         # the energy equation divided by κΘ, in z = ln Θ: z'' + z'² + (ln κ)' z' + τ²/(μκΘ) − Γ/(κΘ) = 0.
         # Every term is smooth where Θ falls by decades (a plug): Θ itself is not, and a polynomial
         # through it cannot resolve the cold side to its own scale
@@ -623,28 +921,36 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
         res = np.empty(size)
         scale = np.empty(size)
         # transverse momentum: (p + p_f)/P − 1 at every point
-        ptot = co["pressure"] + co["frictional"]
+        ptot = co["pressure"] + co["frictional"] + src["normal_stress"]
         res[:m] = ptot / pres - 1.0
         scale[:m] = 1.0
         if form == "log":  # energy, interior (divided by κΘ, see above)
             energy = d2z + dz**2 + dlnk * dz + hh - gg
-            res[m + 1:2 * m - 1] = energy[1:-1]
             terms = np.abs(d2z) + dz**2 + np.abs(dlnk * dz) + hh + gg
+            if sc.has_dufour:
+                energy = energy + d_dufour / kth
+                terms = terms + np.abs(d_dufour / kth)
+            if src["forced"]:
+                energy = energy + src["energy"] / kth
+                terms = terms + np.abs(src["energy"] / kth)
+            res[m + 1:2 * m - 1] = energy[1:-1]
             # plus their channel mean: where every term but one vanishes (the centreline of elastic
             # grains: τ = 0, z' = 0) the row is measured against the curvature elsewhere
             scale[m + 1:2 * m - 1] = terms[1:-1] + float(w @ terms) + 1e-300
         else:  # (κΘ')' + τ²/μ − Γ, each row against the largest terms anywhere (the cold side of a
             # plug is resolved to the hot side's round-off, as max-norm accuracy needs)
             dflux = dmat @ flux
-            energy = dflux + heat - gam
+            energy = dflux + heat - gam + src["energy"]
             res[m + 1:2 * m - 1] = energy[1:-1]
-            scale[m + 1:2 * m - 1] = float(np.max(np.abs(dflux) + heat + gam)) + 1e-300
+            scale[m + 1:2 * m - 1] = float(np.max(np.abs(dflux) + heat + gam + np.abs(src["energy"]))) + 1e-300
         # walls' energy: κΘ'(0) + q_w0 = 0, κΘ'(1) − q_w1 = 0
         try:
             (tw0, qw0), jw0 = sc.wall(wall0, phi[0], theta[0], us0)
             (tw1, qw1), jw1 = sc.wall(wall1, phi[-1], theta[-1], us1)
         except InputError:  # a trial state outside a wall law's range: the line search steps back
             return None
+        qw0, qw1 = qw0 + src["wall_flux"], qw1 + src["wall_flux_right"]
+        tw0, tw1 = tw0 + src["wall_stress"], tw1 + src["wall_stress_right"]
         res[m] = flux[0] + qw0
         res[2 * m - 1] = flux[-1] - qw1
         # against the conducted flux on the scale of the channel, κΘ/h (an adiabatic wall's row is a
@@ -654,9 +960,8 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
         # mass and velocity compatibility
         res[idx_p] = w @ phi - phibar
         scale[idx_p] = phibar
-        shear_rate = tau / mu
-        res[idx_t] = us1 - us0 - w @ shear_rate
-        scale[idx_t] = abs(us1) + abs(us0) + w @ np.abs(shear_rate) + 1e-300
+        res[idx_t] = us1 - us0 - w @ rate
+        scale[idx_t] = abs(us1) + abs(us0) + w @ np.abs(rate) + 1e-300
         # slipping walls' momentum: τ(0) = τ_w0, −τ(1) = τ_w1
         if slip0:
             res[idx_u0] = tau[0] - tw0
@@ -665,37 +970,54 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
             res[idx_u1] = -tau[-1] - tw1
             scale[idx_u1] = abs(tau[-1]) + abs(tw1) + 1e-300
         if not want_jacobian:
-            return res, scale, None, (phi, theta, co, tau, us0, us1, tw0, tw1, qw0, qw1)
+            return res, scale, None, (phi, theta, co, tau, rate, us0, us1, tw0, tw1, qw0, qw1)
         jac = np.zeros((size, size))
         # pressure rows
         jac[:m, :m] = np.diag((co["pressure_phi"] + co["frictional_phi"]) / pres)
         jac[:m, m:2 * m] = np.diag(co["pressure_theta"] * theta / pres)
-        jac[:m, idx_p] = -ptot / pres**2
+        jac[:m, idx_p] = -ptot / pres**2  # (ptot includes the normal-stress source)
         # energy rows (all points; the wall rows are overwritten below)
         lk_z = co["conductivity_theta"] * theta / kap   # ∂ ln κ/∂z
         lk_phi = co["conductivity_phi"] / kap           # ∂ ln κ/∂φ
-        lm_z = co["viscosity_theta"] * theta / mu
-        lm_phi = co["viscosity_phi"] / mu
         with np.errstate(divide="ignore", invalid="ignore"):
             lg_z = np.where(gam != 0, co["dissipation_theta"] * theta / gam, 0.0)
             lg_phi = np.where(gam != 0, co["dissipation_phi"] / gam, 0.0)
+        # heating μγ̇²: its derivatives in φ (own point), z and τ (τ depends on τ0 and on φ through the weight)
+        heat_tau = 2.0 * mu * rate * rate_tau
+        heat_phi = rate**2 * co["viscosity_phi"] + 2.0 * mu * rate * rate_phi
+        heat_z = (rate**2 * co["viscosity_theta"] + 2.0 * mu * rate * rate_theta) * theta
+        if sc.has_dufour:  # G = μ_φ φ' and its derivatives
+            g_phi = np.diag(co["dufour_phi"] * dphi_y) + co["dufour"][:, None] * dmat
+            g_z = np.diag(co["dufour_theta"] * theta * dphi_y)
         if form == "log":
             e_z = d2mat + (2.0 * dz + dlnk)[:, None] * dmat + dz[:, None] * (dmat * lk_z)
-            e_z += np.diag(-hh * (lm_z + lk_z + 1.0) + gg * (lk_z + 1.0 - lg_z))
-            e_phi = dz[:, None] * (dmat * lk_phi) + np.diag(-hh * (lm_phi + lk_phi) - gg * (lg_phi - lk_phi))
-            e_phi += (2.0 * tau / (mu * kth))[:, None] * dtau_dphi
-            e_t = 2.0 * tau / (mu * kth)
-            # wall energy rows: flux = κ Θ z'
+            e_z += np.diag(heat_z / kth - hh * (lk_z + 1.0) + gg * (lk_z + 1.0 - lg_z))
+            e_phi = dz[:, None] * (dmat * lk_phi) + np.diag(heat_phi / kth - hh * lk_phi - gg * (lg_phi - lk_phi))
+            e_phi += (heat_tau / kth)[:, None] * dtau_dphi
+            e_t = heat_tau / kth
+            if sc.has_dufour:
+                t_d = d_dufour / kth
+                e_phi += (dmat @ g_phi) / kth[:, None] - np.diag(t_d * lk_phi)
+                e_z += (dmat @ g_z) / kth[:, None] - np.diag(t_d * (lk_z + 1.0))
+            if src["forced"]:
+                t_s = src["energy"] / kth
+                e_phi -= np.diag(t_s * lk_phi)
+                e_z -= np.diag(t_s * (lk_z + 1.0))
+            # wall energy rows: flux = κ Θ z' (+ μ_φ φ')
             f_z = kth[:, None] * dmat + np.diag((co["conductivity_theta"] * theta + kap) * theta * dz)
             f_phi = np.diag(co["conductivity_phi"] * theta * dz)
+            if sc.has_dufour:
+                f_z, f_phi = f_z + g_z, f_phi + g_phi
         else:
             d_th = dmat * theta  # ∂(DΘ)/∂z = D diag(Θ)
             f_z = kap[:, None] * d_th + np.diag(dth * co["conductivity_theta"] * theta)
             f_phi = np.diag(dth * co["conductivity_phi"])
-            e_z = dmat @ f_z + np.diag(-heat * lm_z - co["dissipation_theta"] * theta)
-            e_phi = dmat @ f_phi + np.diag(-heat * lm_phi - co["dissipation_phi"])
-            e_phi += (2.0 * tau / mu)[:, None] * dtau_dphi
-            e_t = 2.0 * tau / mu
+            if sc.has_dufour:
+                f_z, f_phi = f_z + g_z, f_phi + g_phi
+            e_z = dmat @ f_z + np.diag(heat_z - co["dissipation_theta"] * theta)
+            e_phi = dmat @ f_phi + np.diag(heat_phi - co["dissipation_phi"])
+            e_phi += heat_tau[:, None] * dtau_dphi
+            e_t = heat_tau
         jac[m + 1:2 * m - 1, :m] = e_phi[1:-1]
         jac[m + 1:2 * m - 1, m:2 * m] = e_z[1:-1]
         jac[m + 1:2 * m - 1, idx_t] = e_t[1:-1]
@@ -708,12 +1030,10 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
                 jac[row, iu] += sign * jw[1, 2]
         # mass
         jac[idx_p, :m] = w
-        # compatibility: −∫τ/μ
-        dsr_dphi = dtau_dphi / mu[:, None] - np.diag(tau * co["viscosity_phi"] / mu**2)
-        dsr_dz = np.diag(-tau * co["viscosity_theta"] * theta / mu**2)
-        jac[idx_t, :m] = -(w @ dsr_dphi)
-        jac[idx_t, m:2 * m] = -(w @ dsr_dz)
-        jac[idx_t, idx_t] = -(w @ (1.0 / mu))
+        # compatibility: −∫γ̇
+        jac[idx_t, :m] = -((w * rate_tau) @ dtau_dphi + w * rate_phi)
+        jac[idx_t, m:2 * m] = -(w * rate_theta * theta)
+        jac[idx_t, idx_t] = -(w @ rate_tau)
         if slip0:
             jac[idx_t, idx_u0] = -1.0
             jac[idx_u0, :m] = dtau_dphi[0]
@@ -729,7 +1049,7 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
             jac[idx_u1, idx_t] = -1.0
             jac[idx_u1, idx_u1] = -jw1[0, 2]
         jac[:, :m] *= dphi_dzeta  # the columns in ζ = ln ε: ∂φ/∂ζ = −φ_max ε
-        return res, scale, jac, (phi, theta, co, tau, us0, us1, tw0, tw1, qw0, qw1)
+        return res, scale, jac, (phi, theta, co, tau, rate, us0, us1, tw0, tw1, qw0, qw1)
 
     x = pack(zeta, z, pres, tau0, us0, us1)
     out = system(x)
@@ -778,10 +1098,10 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
         if lam == 1.0 and float(np.max(np.abs(step[:2 * m]))) < 1e-10 and norm < 100.0 * tol:
             break
 
-    res, scale, _, (phi, theta, co, tau, us0, us1, tw0, tw1, qw0, qw1) = out
-    shear_rate = tau / co["viscosity"]
-    u = us0 + imat @ shear_rate
-    heat = float(w @ (tau * shear_rate))
+    res, scale, _, (phi, theta, co, tau, rate, us0, us1, tw0, tw1, qw0, qw1) = out
+    u = us0 + imat @ rate
+    heat = float(w @ (co["viscosity"] * rate**2))
+    frictional_work = float(w @ (tau * rate)) - heat
     diss = float(w @ co["dissipation"])
     slip_work = (tw0 * us0 if slip0 else 0.0) + (tw1 * us1 if slip1 else 0.0)
     # the walls' collisional losses: slip work minus the net flux into the flow
@@ -792,4 +1112,47 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
         wall_stress_right=float(-tau[-1]), wall_slip_velocity=float(us0), wall_slip_velocity_right=float(us1),
         shear_heating=heat, collisional_dissipation=diss, wall_slip_work=float(slip_work),
         wall_loss=float(wall_loss), residual=norm, iterations=it, log_free_volume=x[:m].copy(),
-        log_granular_temperature=x[m:2 * m].copy())
+        log_granular_temperature=x[m:2 * m].copy(), frictional_work=frictional_work,
+        yielded_fraction=_yielded_fraction(sc, y, co, tau))
+
+
+_SOURCE_NAMES = ("normal_stress", "shear_stress", "energy")
+_WALL_SOURCE_NAMES = ("wall_flux", "wall_flux_right", "wall_stress", "wall_stress_right")
+
+
+def _sources_at(sources, y) -> dict:
+    """The source terms at the points ``y`` (zero arrays and scalars without sources); see :func:`solve_kinetic`."""
+    out = {name: np.zeros(y.size) for name in _SOURCE_NAMES}
+    out.update({name: 0.0 for name in _WALL_SOURCE_NAMES})
+    out["forced"] = sources is not None
+    if sources is None:
+        return out
+    given = sources(y.copy())
+    if not isinstance(given, dict) or not set(given) <= set(_SOURCE_NAMES + _WALL_SOURCE_NAMES):
+        raise InputError("sources", "a function of y returning a dict with keys among "
+                         + ", ".join(_SOURCE_NAMES + _WALL_SOURCE_NAMES), given if not isinstance(given, dict) else sorted(given))
+    for name, value in given.items():
+        value = np.asarray(value, dtype=float)
+        if name in _SOURCE_NAMES:
+            value = np.broadcast_to(value, y.shape).astype(float)
+        elif value.shape != ():
+            raise InputError(f"sources[{name!r}]", "a number (a wall source)", value.shape)
+        if not np.all(np.isfinite(value)):
+            raise InputError(f"sources[{name!r}]", "finite values", "non-finite")
+        out[name] = value if name in _SOURCE_NAMES else float(value)
+    return out
+
+
+def _yielded_fraction(sc, y, co, tau) -> float:
+    """Fraction of the width where |τ| exceeds the yield stress, on a fine grid (1 without a yield stress).
+
+    τ and the yield stress p_f sin ϕ are smooth (γ̇ has a kink at the yield surface), so their
+    interpolants place the surface between the points.
+    """
+    if sc.friction != "coulomb":
+        return 1.0
+    n = y.size - 1
+    fine = 2.0 * np.linspace(0.0, 1.0, 20001) - 1.0
+    x = 2.0 * y - 1.0
+    excess = np.abs(_cheb.chebval(fine, _cheb.chebfit(x, tau, n))) - _cheb.chebval(fine, _cheb.chebfit(x, co["yield"], n))
+    return float(np.mean(excess > 0))
