@@ -44,6 +44,7 @@ import numpy as np
 from numpy.polynomial import chebyshev as _cheb
 
 from ..closures import Material
+from ..closures._common import COMPLEX_STEP
 from ..closures.bundle import Closure, ZeroCoefficient
 from ..closures.frictional import NoFriction
 from ..closures.haff import HaffGap
@@ -295,7 +296,7 @@ KINETIC_SCALARS = {
     "collisional_dissipation": ("integrated collisional dissipation, units rho_b (g h)^(3/2)", "1"),
     "wall_slip_work": ("work of the wall stresses against the slip: slip heating of the grains, units rho_b (g h)^(3/2)", "1"),
     "wall_loss": ("energy taken by both walls' collisions, units rho_b (g h)^(3/2)", "1"),
-    "budget_error": ("|shear heating + slip work - dissipation - wall loss| / shear heating", "1"),
+    "budget_error": ("|shear heating + slip work - dissipation - wall loss| / (shear heating + slip work)", "1"),
     "wall_pressure_si": ("wall pressure [Pa]", "Pa"),
     "wall_shear_stress_si": ("shear stress on the wall Y = 0 [Pa]", "Pa"),
     "wall_shear_stress_right_si": ("shear stress on the wall Y = 1 [Pa]", "Pa"),
@@ -390,7 +391,7 @@ class KineticSolution:
     def plug_fraction(self, threshold: float = 0.01) -> float:
         """Fraction of the width where V < ``threshold`` × max V (grainflow's plug, as for Haff's model)."""
         threshold = real("threshold", threshold, Interval(0.0, 1.0, lo_open=True, hi_open=True))
-        yy, theta = self._fine("log_granular_temperature")
+        _, theta = self._fine("log_granular_temperature")
         v = np.exp(0.5 * theta)
         return float(np.mean(v < threshold * v.max()))
 
@@ -441,7 +442,7 @@ class KineticSolution:
         vel = math.sqrt(p.gravity * p.channel_width)
         _, _, _, w = _grid(self.y.size - 1)
         v = self.thermal_velocity
-        mid = lambda name: float(self.evaluate(0.5, name))  # noqa: E731
+        mid = lambda name: float(self.evaluate(0.5, name))
         band = self.shear_band_thickness
         out = {
             "pressure": self.pressure, "wall_stress": self.wall_stress, "wall_stress_right": self.wall_stress_right,
@@ -482,9 +483,9 @@ class KineticSolution:
 
     @property
     def budget_error(self) -> float:
-        """|shear heating + slip work − dissipation − wall loss| / shear heating (0 for a resolved solution)."""
+        """|shear heating + slip work − dissipation − wall loss| / (shear heating + slip work), 0 when resolved."""
         return abs(self.shear_heating + self.wall_slip_work - self.collisional_dissipation
-                   - self.wall_loss) / max(self.shear_heating, 1e-300)
+                   - self.wall_loss) / max(self.shear_heating + abs(self.wall_slip_work), 1e-300)
 
     def to_dict(self) -> dict:
         """Problem, scalars, warnings and profiles as plain JSON-ready Python objects."""
@@ -509,8 +510,7 @@ class KineticSolution:
             fh.write("# grainflow kinetic-theory channel: y = y/h, solid_fraction phi, granular_temperature "
                      "Theta/(g h), thermal_velocity V and flow_velocity U in sqrt(g h), shear_stress in rho_b g h\n")
             fh.write(f"# problem = {json.dumps(self.problem.to_dict())}\n")
-            for k, v in self.scalars.items():
-                fh.write(f"# {k} = {v!r}\n")
+            fh.writelines(f"# {k} = {v!r}\n" for k, v in self.scalars.items())
             w = csv.writer(fh)
             w.writerow(list(KINETIC_PROFILES))
             for row in zip(*(getattr(self, n) for n in KINETIC_PROFILES)):
@@ -520,7 +520,7 @@ class KineticSolution:
         """Readable multi-line summary."""
         p = self.problem
         walls = [_describe(w) for w in p.walls]
-        wall_text = lambda d: d["model"] + "(" + ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"  # noqa: E731
+        wall_text = lambda d: d["model"] + "(" + ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
                                                             for k, v in d.items() if k != "model" and v is not None) + ")"
         head = (f"grainflow kinetic channel: closure {p.closure.name or 'custom'} (d = {p.closure.dimension}, "
                 f"max packing {p.closure.phi_max:g}, friction {getattr(p.closure.frictional, 'name', 'custom')}), "
@@ -634,17 +634,22 @@ class _Scaled:
             radial = _FrozenRadial(phi, radial.g0_from_free_volume(free_volume),
                                    radial.dg0_dphi_from_free_volume(free_volume))
         out = {}
-        for role, unit in (("pressure", self.stress_unit), ("viscosity", self.visc_unit),
-                           ("conductivity", self.visc_unit), ("dissipation", self.diss_unit)):
-            model = getattr(c, role + "_model")
-            out[role] = model.value(phi, th, m, radial) / unit
-            out[role + "_phi"] = model.d_dphi(phi, th, m, radial) / unit
-            out[role + "_theta"] = model.d_dtheta(phi, th, m, radial) / unit * self.theta_unit
+        roles = [("pressure", self.stress_unit), ("viscosity", self.visc_unit),
+                 ("conductivity", self.visc_unit), ("dissipation", self.diss_unit)]
         if self.has_dufour:  # q = −κΘ' − μ_φ φ': μ_φ in units of the flux times h
-            model = c.dufour_model
-            out["dufour"] = model.value(phi, th, m, radial) / self.dufour_unit
-            out["dufour_phi"] = model.d_dphi(phi, th, m, radial) / self.dufour_unit
-            out["dufour_theta"] = model.d_dtheta(phi, th, m, radial) / self.dufour_unit * self.theta_unit
+            roles.append(("dufour", self.dufour_unit))
+        # every sub-model is C(φ) Θⁿ (PowerOfTheta): one complex-step evaluation of C gives C and
+        # C' exactly (the sub-models' own value/d_dphi/d_dtheta do the same, each after validating
+        # its inputs, which the solver's states satisfy by construction: φ = φ_max(1 − e^ζ), Θ = e^z)
+        phi_c = phi + 1j * COMPLEX_STEP
+        for role, unit in roles:
+            model = getattr(c, role + "_model")
+            power = model.theta_power
+            coef = np.asarray(model._coefficient(phi_c, m, radial), dtype=complex)
+            tp = np.power(th, power) / unit
+            out[role] = coef.real * tp
+            out[role + "_phi"] = coef.imag / COMPLEX_STEP * tp
+            out[role + "_theta"] = power * coef.real * tp / theta  # ∂/∂Θ̂ = n C Θⁿ/Θ̂
         pf = np.asarray(c.frictional_pressure(phi), dtype=float) / self.stress_unit
         dpf = np.asarray(c.frictional.dpressure_dphi(phi), dtype=float) / self.stress_unit
         out["frictional"] = pf
@@ -660,7 +665,22 @@ class _Scaled:
         return out
 
     def wall(self, wall, phi, theta, slip):
-        """(τ_w, q_w) scaled, and their derivatives in (φ, Θ̂, û_s) by central differences."""
+        """(τ_w, q_w) scaled, and their derivatives in (φ, Θ̂, û_s), from the law's analytic linearization."""
+        th, us = theta * self.theta_unit, slip * self.vel_unit
+        lin = wall.linearization(phi, th, us, self.m, self.c)
+        su, fu = self.stress_unit, self.flux_unit
+        base = np.array([0.0, float(lin["energy_flux"]) / fu])
+        jac = np.zeros((2, 3))
+        jac[1] = (float(lin["energy_flux_dphi"]) / fu, float(lin["energy_flux_dtheta"]) * self.theta_unit / fu,
+                  0.0 if _is_no_slip(wall) else float(lin["energy_flux_dslip"]) * self.vel_unit / fu)
+        if not _is_no_slip(wall):
+            base[0] = float(lin["shear_stress"]) / su
+            jac[0] = (float(lin["shear_stress_dphi"]) / su, float(lin["shear_stress_dtheta"]) * self.theta_unit / su,
+                      float(lin["shear_stress_dslip"]) * self.vel_unit / su)
+        return base, jac
+
+    def wall_by_differences(self, wall, phi, theta, slip):
+        """:meth:`wall` by central differences of the law's values (a check of the analytic derivatives)."""
         def f(ph, t, u):
             th, us = t * self.theta_unit, u * self.vel_unit
             if _is_no_slip(wall):
@@ -711,7 +731,8 @@ BUDGET_TOLERANCE = 1e-6
 
 
 def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-10, max_iterations: int = 100,
-                  start: KineticSolution | None = None, continuation: bool = True, sources=None) -> KineticSolution:
+                  start: KineticSolution | None = None, continuation: bool = True, sources=None,
+                  refine: bool = True) -> KineticSolution:
     r"""Steady fully developed flow of a :class:`KineticProblem`.
 
     Parameters
@@ -730,6 +751,10 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
         When Newton fails from the start, continue from a narrow channel (h = 10 d, where the
         grains are well mixed and the uniform start is good) to the requested width in steps
         of ln h, halving a step that fails. ``False``: one Newton solve from the start.
+    refine : bool
+        When the profiles are not resolved with ``n_points`` (the discrete energy budget does
+        not close to :data:`BUDGET_TOLERANCE`), double the points (up to 1024), starting from
+        the coarser solution, until it closes. ``False``: refuse an unresolved solution.
     sources : callable, optional
         Source terms, for manufactured solutions (verification): ``sources(y)`` at the points
         Y returns a dict with any of ``"normal_stress"`` S_p (p + p_f + S_p = P),
@@ -759,27 +784,38 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
         raise InputError("problem", "a grainflow.steady.kinetic.KineticProblem", problem)
     if sources is not None and not callable(sources):
         raise InputError("sources", "a function of the points y returning a dict of source terms", sources)
+    if not isinstance(refine, (bool, np.bool_)):
+        raise InputError("refine", "true or false", refine)
     sol = _robust(problem, n, max_iterations, start, continuation and sources is None, sources)
-    # polish in the linear form (the polynomial through Θ: spectral accuracy where the log form's
-    # ln Θ converges slowly); keep the log form's answer where the polish cannot improve it
-    try:
-        polished = _newton(problem, n, tol, max_iterations, sol, "linear", sources)
-        sol = dataclasses.replace(polished, iterations=sol.iterations + polished.iterations)
-    except SolverError:
-        pass  # the log form's answer, if it passes the check below
-    # verified: the discrete energy budget closes only where the profiles are resolved
-    closure_error = sol.budget_error
-    if sources is None and not closure_error < BUDGET_TOLERANCE:
-        raise SolverError(f"the profiles are not resolved with n_points = {n}: the energy budget closes only to "
-                          f"{closure_error:.1e} of the shear heating (allowed {BUDGET_TOLERANCE:g}); use more points")
-    return sol
+    iterations = 0
+    while True:
+        # polish in the linear form (the polynomial through Θ: spectral accuracy where the log form's
+        # ln Θ converges slowly); keep the log form's answer where the polish cannot improve it
+        try:
+            polished = _newton(problem, n, tol, max_iterations, sol, "linear", sources)
+            sol = dataclasses.replace(polished, iterations=sol.iterations + polished.iterations)
+        except SolverError:
+            pass  # the log form's answer, if it passes the check below
+        iterations += sol.iterations
+        # verified: the discrete energy budget closes only where the profiles are resolved
+        if sources is not None or sol.budget_error < BUDGET_TOLERANCE:
+            return dataclasses.replace(sol, iterations=iterations)
+        if not refine or n >= 1024:
+            more = "use more points" if not refine else "1024 points do not resolve them"
+            raise SolverError(f"the profiles are not resolved with n_points = {n}: the energy budget closes only to "
+                              f"{sol.budget_error:.1e} of the energy input (allowed {BUDGET_TOLERANCE:g}); {more}")
+        n = min(2 * n, 1024)  # the coarse solution is a close start on the finer points
+        sol = _newton(problem, n, 1e-9, max_iterations, sol, "log", sources)
 
 
 def _robust(problem, n, max_iterations, start, continuation, sources=None):
     """The log form, with continuation in the channel width if the direct solve fails."""
     tol = 1e-9
     try:
-        return _newton(problem, n, tol, max_iterations, start, "log", sources)
+        # from the uniform start Newton either converges in a few tens of iterations or not at
+        # all: do not spend the whole allowance before continuing from a narrow channel
+        direct = max_iterations if start is not None or not continuation else min(max_iterations, 30)
+        return _newton(problem, n, tol, direct, start, "log", sources)
     except SolverError as first:
         if not continuation or start is not None:
             raise
