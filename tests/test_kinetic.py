@@ -28,8 +28,9 @@ GRAINS = Material(density=2500.0, diameter=1e-3, restitution=0.9)
 
 
 def budget(s):
-    """(shear heating + slip work − dissipation − wall loss)/shear heating."""
-    return (s.shear_heating + s.wall_slip_work - s.collisional_dissipation - s.wall_loss) / s.shear_heating
+    """(shear heating + slip work − dissipation − wall loss)/(shear heating + slip work): the energy put in."""
+    return (s.shear_heating + s.wall_slip_work - s.collisional_dissipation - s.wall_loss) / (
+        s.shear_heating + s.wall_slip_work)
 
 
 @pytest.mark.parametrize("name", list(HAFF_CASES))
