@@ -1,0 +1,87 @@
+"""``grainflow solve`` and ``grainflow invert``: one steady, fully developed channel."""
+
+from __future__ import annotations
+
+from ..errors import InputError
+from .common import (
+    Command,
+    add_constant_and_wall_flags,
+    add_constant_flags,
+    add_param_flags,
+    add_si_flags,
+    case_from_flags,
+    emit,
+    out_file,
+    to_float,
+)
+
+
+def _add_solve(s):
+    """Add the flags of ``grainflow solve``."""
+    add_param_flags(s, " (required unless --si)")
+    s.add_argument("--case", metavar="FILE", help="start from this case file; the flags override it")
+    add_si_flags(s, "physical units (--si)")
+    add_constant_and_wall_flags(s)
+    s.add_argument("--method", default=None, metavar="{fast,magnus,shooting}",
+                   help="steady method: fast (default, compiled), magnus (pure numpy) or shooting (Haff's)")
+    s.add_argument("--points", dest="n_points", default=None, metavar="N",
+                   help="output grid points, in [3, 1000001] (default 201)")
+    fmt = s.add_mutually_exclusive_group()
+    fmt.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    fmt.add_argument("--csv", metavar="FILE", help="write the profiles to FILE as CSV")
+
+
+def _cmd_solve(args) -> int:
+    """Solve one channel and print its summary or JSON, or write its CSV."""
+    if args.csv:
+        out_file(args.csv, "--csv")  # before the work
+    case = case_from_flags(args, "solve")
+    if case.is_sweep:
+        raise InputError("solve", "single values (use grainflow sweep for lists and ranges)", "a range")
+    res = case.run()
+    emit(res, "json" if args.json else "csv" if args.csv else "summary", args.csv)
+    return 0
+
+
+def _add_invert(iv):
+    """Add the flags of ``grainflow invert``."""
+    tg = iv.add_mutually_exclusive_group(required=True)
+    tg.add_argument("--target-wall-velocity", dest="target_v0", metavar="V0",
+                    help="wanted V at the walls (dimensionless): solve for the wall restitution e_w")
+    tg.add_argument("--target-mean-velocity", dest="target_u", metavar="U",
+                    help="wanted mean flow velocity = dimensionless discharge: solve for the free space Delta H")
+    iv.add_argument("--case", metavar="FILE", help="start from this case file; the flags override it")
+    add_param_flags(iv)
+    add_constant_flags(iv)
+    iv.add_argument("--json", action="store_true", help="print the solution as one JSON object")
+
+
+def _cmd_invert(args) -> int:
+    """Solve for e_w or Delta H and print the value with the solution."""
+    import json
+
+    from ..inverse import free_space_for, wall_restitution_for
+
+    # the unknown itself need not be given: a placeholder, replaced by the solution
+    if args.target_v0 is not None and args.wall_restitution is None:
+        args.wall_restitution = "0.5"
+    if args.target_u is not None and args.free_space is None:
+        args.free_space = "0.1"
+    case = case_from_flags(args, "invert")
+    problem = case.problem()
+    if args.target_v0 is not None:
+        value, sol = wall_restitution_for(problem, to_float("wall_thermal_velocity", args.target_v0,
+                                                            "a positive number"))
+        line = f"wall_restitution = {value!r}"
+    else:
+        value, sol = free_space_for(problem, to_float("mean_flow_velocity", args.target_u, "a positive number"))
+        line = f"free_space = {value!r}"
+    print(json.dumps({**sol.to_dict(), "solved_for": line}) if args.json else line + "\n" + sol.summary())
+    return 0
+
+
+SOLVE = Command("solve", "steady, fully developed channel (dimensionless, or --si)", _add_solve, _cmd_solve,
+                names_case_flags=True, flags={"n_points": "--points", "method": "--method"})
+INVERT = Command("invert", "find e_w for a wall thermal velocity, or Delta H for a discharge", _add_invert, _cmd_invert,
+                 names_case_flags=True, flags={"wall_thermal_velocity": "--target-wall-velocity",
+                                               "mean_flow_velocity": "--target-mean-velocity"})
