@@ -430,6 +430,18 @@ class KineticSolution:
         if top > 0.999 * phi_max:
             out.append(f"the solid fraction reaches {top:.6g}, within 0.1 % of the closure's packing {phi_max:g}: "
                        "kinetic theory without a frictional stress is a limit here, not a model")
+        rcp = RANDOM_CLOSE_PACKING[self.problem.closure.dimension]
+        if top > rcp and phi_max > rcp:
+            out.append(f"the solid fraction reaches {top:.4g}, above random close packing ({rcp:g}): the closure's "
+                       f"g0 diverges only at {phi_max:g}; a g0 with max_packing near {rcp:g} or a frictional stress "
+                       "keeps it physical")
+        fr = self.problem.closure.frictional
+        cap = getattr(fr, "phi_max", None)
+        if cap is not None and hasattr(fr, "delta_min") and top > cap - fr.delta_min:
+            out.append(f"the solid fraction reaches {top:.4g}, beyond the frictional model's phi_max - delta_min = "
+                       f"{cap - fr.delta_min:g}, where its pressure is capped (OpenFOAM's alphaDeltaMin)")
+        if self.yielded_fraction == 0.0:
+            out.append("the grains yield nowhere: a solid plug slides on the walls (its speed is the walls' slip law)")
         low = self.problem.delta * 10.0
         if self.shear_band_thickness < low and self.plug_fraction(0.01) > 0:
             out.append("the shear band is thinner than 10 grains: a continuum model is at its limit")
@@ -724,6 +736,9 @@ def _initial_guess(problem: KineticProblem, sc: _Scaled, y, imat, w):
     theta = math.sqrt(heat / sink) if sink > 0 else 1.0
     return phi, np.full(n, math.log(theta))
 
+
+#: random close packing of monodisperse disks and spheres (above it a frictionless model is not physical)
+RANDOM_CLOSE_PACKING = {2: 0.84, 3: 0.64}
 
 #: largest relative energy-budget residual of an accepted solution (resolved profiles close it to 1e-13;
 #: 24 points on a 20-grain channel to 1e-7)
