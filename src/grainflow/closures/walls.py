@@ -422,6 +422,23 @@ class JohnsonJacksonWall(_WallLaw):
         sp, slope = self._specularity_and_slope(theta, slip_velocity)
         return plain(b / 6.0 * np.asarray(slip_velocity, dtype=float) * (2.0 * sp + slope))
 
+    def linearization(self, phi, theta, slip_velocity, material, closure) -> dict:
+        """τ_w, q_w and their derivatives at once (the formulas of the methods above, B and φ′ evaluated once)."""
+        b, b_phi, b_theta, theta = self._base(phi, theta, material, closure)
+        sp, slope = self._specularity_and_slope(theta, slip_velocity)
+        u = np.asarray(slip_velocity, dtype=float)
+        loss = (1.0 - self.wall_restitution**2) / 4.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dsp = np.where(theta > 0, -slope / (2.0 * np.where(theta > 0, theta, 1.0)), 0.0)
+            tau_theta = np.where(u > 0, b_theta / 6.0 * sp * u + b / 6.0 * dsp * u, 0.0)
+            work_theta = np.where(u > 0, (b_theta * sp + b * dsp) * u**2 / 6.0, 0.0)
+        return {"shear_stress": plain(b / 6.0 * sp * u), "shear_stress_dphi": plain(b_phi / 6.0 * sp * u),
+                "shear_stress_dtheta": plain(tau_theta), "shear_stress_dslip": plain(b / 6.0 * (sp + slope)),
+                "energy_flux": plain(b / 6.0 * sp * u**2 - b * loss * theta),
+                "energy_flux_dphi": plain(b_phi * (sp * u**2 / 6.0 - loss * theta)),
+                "energy_flux_dtheta": plain(work_theta - 1.5 * b * loss),
+                "energy_flux_dslip": plain(b / 6.0 * u * (2.0 * sp + slope))}
+
 
 @dataclass(frozen=True)
 class JenkinsLougeWall(_WallLaw):

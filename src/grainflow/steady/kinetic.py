@@ -257,6 +257,24 @@ def _grid(n: int):
     return y, dmat, imat, w
 
 
+@lru_cache(maxsize=16)
+def _second_derivative(n: int):
+    """D² on the points of :func:`_grid`."""
+    dmat = _grid(n)[1]
+    out = dmat @ dmat
+    out.flags.writeable = False
+    return out
+
+
+@lru_cache(maxsize=16)
+def _to_chebyshev(n: int):
+    """The matrix from values at the n + 1 points of :func:`_grid` to Chebyshev coefficients (exact interpolation)."""
+    x = -np.cos(np.pi * np.arange(n + 1) / n)
+    out = np.linalg.inv(_cheb.chebvander(x, n))
+    out.flags.writeable = False
+    return out
+
+
 # ---------------------------------------------------------------------------------------------
 # Result
 # ---------------------------------------------------------------------------------------------
@@ -550,9 +568,7 @@ class KineticSolution:
         """A profile at other points (the Chebyshev interpolant)."""
         n = self.y.size - 1
         x = 2.0 * np.asarray(y, dtype=float) - 1.0
-        vals = getattr(self, name)
-        coef = _cheb.chebfit(2.0 * self.y - 1.0, vals, n)
-        return _cheb.chebval(x, coef)
+        return _cheb.chebval(x, _to_chebyshev(n) @ getattr(self, name))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -801,16 +817,26 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
         raise InputError("sources", "a function of the points y returning a dict of source terms", sources)
     if not isinstance(refine, (bool, np.bool_)):
         raise InputError("refine", "true or false", refine)
-    sol = _robust(problem, n, max_iterations, start, continuation and sources is None, sources)
+    sol, polished = None, False
+    if start is not None and start.y.size - 1 == n:
+        # a start on the same points is close: the linear form alone converges from it (half the work)
+        try:
+            sol, polished = _newton(problem, n, tol, min(max_iterations, 20), start, "linear", sources), True
+        except SolverError:
+            pass
+    if sol is None:
+        sol = _robust(problem, n, max_iterations, start, continuation and sources is None, sources)
     iterations = 0
     while True:
         # polish in the linear form (the polynomial through Θ: spectral accuracy where the log form's
         # ln Θ converges slowly); keep the log form's answer where the polish cannot improve it
-        try:
-            polished = _newton(problem, n, tol, max_iterations, sol, "linear", sources)
-            sol = dataclasses.replace(polished, iterations=sol.iterations + polished.iterations)
-        except SolverError:
-            pass  # the log form's answer, if it passes the check below
+        if not polished:
+            try:
+                refined = _newton(problem, n, tol, max_iterations, sol, "linear", sources)
+                sol = dataclasses.replace(refined, iterations=sol.iterations + refined.iterations)
+            except SolverError:
+                pass  # the log form's answer, if it passes the check below
+        polished = False
         iterations += sol.iterations
         # verified: the discrete energy budget closes only where the profiles are resolved
         if sources is not None or sol.budget_error < BUDGET_TOLERANCE:
@@ -871,7 +897,7 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
     """One damped Newton solve of the collocated system (see :func:`solve_kinetic`)."""
     y, dmat, imat, w = _grid(n)
     src = _sources_at(sources, y)
-    d2mat = dmat @ dmat
+    d2mat = _second_derivative(n)
     sc = _Scaled(problem)
     wall0, wall1 = problem.walls
     slip0, slip1 = not _is_no_slip(wall0), not _is_no_slip(wall1)
