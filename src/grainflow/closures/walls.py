@@ -41,7 +41,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..validate import Interval, real, suggest
-from ._common import NON_NEGATIVE, UNIT, POSITIVE, check_material, number, plain, solid_fraction, temperature
+from ._common import NON_NEGATIVE, POSITIVE, UNIT, check_material, number, plain, solid_fraction, temperature
 
 SQRT3 = math.sqrt(3.0)
 SQRT_6PI = math.sqrt(6.0 * math.pi)
