@@ -232,18 +232,32 @@ def test_a_wrong_source_does_not_converge(name, wrong):
 # ---------------------------------------------------------------------------------------------
 # Found while building the study: the solver's default start and a negative slip
 # ---------------------------------------------------------------------------------------------
-@pytest.mark.xfail(raises=SolverError, strict=False,
-                   reason="kinetic.py starts Newton at û_s = 0 (the edge of the wall laws' range, u_s ≥ 0) "
-                          "and does not limit the step in û_s: a first step to a negative slip is refused at "
-                          "every step length, 'line search failed after 1 Newton iterations'")
-def test_default_start_survives_a_first_step_to_negative_slip():
-    """A forced Lun problem whose first Newton step from the default start makes û_s1 negative.
+def test_default_start_never_asks_a_wall_law_for_a_negative_slip(monkeypatch):
+    """A forced Lun problem whose first Newton step from a zero slip went negative, refused at
+    every step length ('line search failed after 1 Newton iterations').
 
-    From the unforced solution (positive slips) and continued in the forcing, the same forced
-    problem converges to the manufactured solution (the first assertion).
+    The solver now starts each slipping wall at the slip whose stress carries half the weight
+    and keeps a slip positive along every step. From the unforced solution (positive slips)
+    and continued in the forcing, the same forced problem converges to the manufactured
+    solution. From the default start the forced problem may still fail (it has another
+    root, a cold plug at one wall), but never by a negative slip.
     """
+    import grainflow.steady.kinetic as K
+
     phi = (0.17, 0.25, 0.05)
     case = mms.Manufactured(mms.make_problem("lun", phi), phi, (math.log(0.2), -1.0, 0.2), pressure=1.0,
                             wall_stress=0.55, slip=0.5)
     assert mms.largest(case.errors(mms.solve_forced(case, 16))) < 1e-5
-    solve_kinetic(case.problem, n_points=16, sources=case.sources)
+    tried = []
+    law = K._Scaled.wall
+
+    def spy(self, wall, phi, theta, slip):
+        tried.append(float(slip))
+        return law(self, wall, phi, theta, slip)
+
+    monkeypatch.setattr(K._Scaled, "wall", spy)
+    try:
+        solve_kinetic(case.problem, n_points=16, sources=case.sources)
+    except SolverError as exc:
+        assert "line search failed after 1 Newton" not in str(exc)
+    assert tried and min(tried) >= 0.0

@@ -734,6 +734,19 @@ class _Scaled:
         return base, jac
 
 
+def _slip_guess(sc: _Scaled, wall, phi, theta, stress) -> float:
+    """u_s with τ_w(u_s) = ``stress`` for a law linear in u_s (0 at a no-slip wall), bounded to [1e-3, 1e3]."""
+    if _is_no_slip(wall):
+        return 0.0
+    try:
+        (tau_unit, _), _ = sc.wall(wall, phi, theta, 1.0)
+    except InputError:
+        return 1.0
+    if not (math.isfinite(tau_unit) and tau_unit > 0):
+        return 1.0
+    return min(max(stress / tau_unit, 1e-3), 1e3)
+
+
 def _initial_guess(problem: KineticProblem, sc: _Scaled, y, imat, w):
     """Uniform φ = φ̄ and the uniform Θ that balances shear heating and dissipation overall."""
     n = y.size
@@ -920,7 +933,9 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
         co = sc.coefficients(phi, theta)
         pres = float(co["pressure"][0] + co["frictional"][0])
         tau0 = 0.5 * (phi_max if lo else phibar) * rho_ratio
-        us0 = us1 = 0.0
+        # a slipping wall starts at the slip whose wall stress carries its half of the weight, as
+        # if the law were linear in u_s (a positive start: the laws take u_s ≥ 0 only)
+        us0, us1 = (_slip_guess(sc, wall, phi[k], theta[k], tau0) for wall, k in ((wall0, 0), (wall1, -1)))
     # unknown vector: ζ = ln ε, ε = 1 − φ/φ_max (m), z = ln Θ̂ (m), P, τ0, [û_s0], [û_s1]
     idx_p, idx_t = 2 * m, 2 * m + 1
     k = 2 * m + 2
@@ -1153,6 +1168,9 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
         lam = min(lam, float(np.min(room)), 2.0 / max(float(np.max(np.abs(step[:2 * m]))), 1e-300))
         if step[idx_p] < 0:
             lam = min(lam, -0.9 * x[idx_p] / step[idx_p])
+        for iu in (idx_u0, idx_u1):  # a slip stays ≥ 0 (at most 90 % of the way to 0 per step)
+            if iu is not None and step[iu] < 0 and x[iu] > 0:
+                lam = min(lam, -0.9 * x[iu] / step[iu])
         with np.errstate(all="ignore"):
             merit = float(np.linalg.norm(res / scale))
         while True:
