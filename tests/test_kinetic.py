@@ -182,3 +182,25 @@ def test_every_solve_is_finite_and_balanced_or_refused(name, width, phibar, rest
     assert np.all((s.solid_fraction > 0) & (s.solid_fraction < 1)) and np.all(s.granular_temperature > 0)
     assert abs(s.weight - 1) < 1e-10
     assert abs(budget(s)) < 1e-6
+
+
+def test_the_two_solvers_share_the_names_of_their_results():
+    """flow_velocity, thermal_velocity, granular_temperature, solid_fraction and pressure mean the same
+    in Haff's eigen-solver and the kinetic solver (Haff's closure at leading order)."""
+    import grainflow
+    from grainflow.density import DensityLaw
+
+    kw = dict(gamma=0.01, delta=0.01, free_space=0.1, wall_restitution=0.66)
+    exact = grainflow.solve(**kw, n_points=201)
+    general = solve_kinetic(haff_problem(**kw), n_points=96)
+    assert general.pressure == pytest.approx(exact.pressure, rel=1e-10)
+    for name in ("flow_velocity", "thermal_velocity", "granular_temperature"):
+        values = general.evaluate(exact.y, name) if name != "thermal_velocity" else np.sqrt(
+            3.0 * general.evaluate(exact.y, "granular_temperature"))
+        assert np.max(np.abs(values - getattr(exact, name))) < 1e-9 * np.max(getattr(exact, name)), name
+    # the eigen-solver's φ is the full density law, the kinetic problem's its linearisation ν_cell(1 − 3 s/d):
+    # equal to first order in s/d
+    sd = exact.gap_over_diameter
+    linear = DensityLaw(3).cell_packing * (1.0 - 3.0 * sd)
+    assert np.max(np.abs(general.evaluate(exact.y, "solid_fraction") - linear)) < 1e-9
+    assert np.max(np.abs(exact.solid_fraction - linear)) < 7.0 * np.max(sd) ** 2

@@ -130,6 +130,23 @@ class ChannelSolution:
         return self.mode.method
 
     @property
+    def solid_fraction(self) -> np.ndarray:
+        """φ = ν_cell (1 + s/d)^−3 on ``y``: spheres in Haff's cubic cell, ρ = m/(s + d)³ (ν_cell = π/6).
+
+        The name is the kinetic solver's (:class:`~grainflow.steady.kinetic.KineticSolution`);
+        for disks or another reference packing use
+        ``grainflow.density.DensityLaw(D, cell_packing).solid_fraction(sol.gap_over_diameter)``.
+        """
+        from .density import DensityLaw
+
+        return DensityLaw(3).solid_fraction(self.gap_over_diameter)
+
+    @property
+    def granular_temperature(self) -> np.ndarray:
+        """Θ/(gh) = V²/3 on ``y``: the temperature per degree of freedom of spheres (v̄² = 3Θ), the kinetic solver's name."""
+        return self.thermal_velocity**2 / 3.0
+
+    @property
     def plug_interval(self):
         """(Y_start, Y_end) of the central plug, or None."""
         return self.__dict__.get("_plug")
