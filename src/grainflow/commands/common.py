@@ -84,8 +84,37 @@ DEST_KEY = {
     "rtol": "transient.rtol", "output_times": "transient.output_times", "animation": "transient.animation",
     "transient_out": "transient.out", "stop_at_steady": "transient.stop_at_steady",
 }
+#: the wall-law keys of a kinetic closure -> their flags (the wall at Y = 1: the flag + "-right")
+KINETIC_WALL_FLAGS = {"law": "--wall-law", "specularity": "--specularity", "friction": "--wall-friction",
+                      "specularity_at_zero_slip": "--specularity-at-zero-slip", "packing": "--wall-packing"}
+
+
+def _kinetic_flags() -> dict:
+    """CLI flag -> (destination, case key, help) of a kinetic closure (--closure), from the case schema."""
+    from ..case import SCHEMA
+
+    out = {}
+    for key, (_, hlp) in SCHEMA["closure"].items():
+        if key == "max_packing":  # the SI flag --max-packing sets the g0's packing with --closure
+            continue
+        flag = "--closure" if key == "name" else "--" + key.replace("_", "-")
+        out[flag] = (f"closure_{key}", f"closure.{key}", hlp + ("; needs --si" if key == "name" else ""))
+    for key, flag in KINETIC_WALL_FLAGS.items():
+        out[flag] = (f"wall_{key}", f"wall.{key}", SCHEMA["wall"][key][1])
+        out[flag + "-right"] = (f"wall_{key}_right", f"wall_right.{key}",
+                                f"{key.replace('_', ' ')} of the wall at Y = 1 (default: as {flag})")
+    out["--intervals"] = ("kinetic_intervals", "numerics.intervals", SCHEMA["numerics"]["intervals"][1])
+    return out
+
+
+#: flags of a kinetic closure: CLI flag -> (destination, case key, help)
+KINETIC = _kinetic_flags()
+DEST_KEY.update({dest: key for dest, key, _ in KINETIC.values()})
+#: destinations of the kinetic flags -> the flag (for the errors that name them)
+KINETIC_DEST_FLAG = {dest: flag for flag, (dest, _, _) in KINETIC.items()}
 #: case keys -> CLI destinations
 KEY_DEST = {key: dest for dest, key in DEST_KEY.items()}
+KEY_DEST["closure.max_packing"] = "max_packing"  # --max-packing with --closure
 
 
 def add_param_flags(parser, suffix="", metavar="X"):
@@ -120,6 +149,58 @@ def add_constant_and_wall_flags(parser, slip_note=""):
         parser.add_argument(flag, dest=name, default=None, metavar="X", help=hlp)
 
 
+def add_kinetic_flags(parser):
+    """Add --closure, its options and the wall laws of a kinetic closure, as two argument groups."""
+    closure = parser.add_argument_group(
+        "kinetic-theory closure (--closure NAME with --si: the general kinetic solver instead of Haff's model; "
+        "--max-packing is then the g0's phi_max)")
+    walls = parser.add_argument_group("wall laws of a kinetic closure (with --wall-restitution, --slip-length, --a "
+                                      "where the law takes them)")
+    for flag, (dest, key, hlp) in KINETIC.items():
+        group = walls if key.startswith("wall") else closure
+        group.add_argument(flag, dest=dest, default=None, metavar="NAME" if flag in (
+            "--closure", "--radial", "--frictional", "--wall-law", "--wall-law-right") else "X", help=hlp)
+
+
+def add_closure_flag(parser, why):
+    """Add --closure to a command that takes Haff's model only (it is refused, saying ``why``)."""
+    parser.add_argument("--closure", dest="closure_name", default=None, metavar="NAME",
+                        help=f"a kinetic-theory closure: {why}")
+
+
+def kinetic_given(args) -> list:
+    """Return the case keys of the flags given on the command line."""
+    keys = [key for dest, key in DEST_KEY.items() if getattr(args, dest, None) is not None]
+    return ["si.free_space" if k == "channel.free_space" and getattr(args, "si", False) else k for k in keys]
+
+
+def check_kinetic_flags(args, case, given):
+    """Refuse the flags ``given`` (case keys) that the case's model does not use, naming the flag and why."""
+    if case.is_kinetic:  # --max-packing is the g0's
+        given = ["closure.max_packing" if k == "si.max_packing" else k for k in given]
+    elif not any(case.unused_reason(k) for k in given):
+        return
+    if getattr(args, "diffuse_fraction", None) is not None:
+        reason = case.unused_reason("wall.slip_length")
+        if reason is not None:  # the slip length follows from it
+            raise InputError("diffuse_fraction", f"left out for the {case.values['closure']['name']} closure",
+                             args.diffuse_fraction, reason.replace("not a key", "--slip-length is not a key"))
+    try:
+        case.refuse_unused(given)
+    except InputError as exc:  # --free-space with --si is si.free_space
+        raise (exc.renamed("free_space") if exc.parameter == "si.free_space" else exc) from None
+
+
+def refuse_kinetic(args, why, case=None):
+    """Raise InputError for --closure (or, with ``case``, a case of a kinetic closure): ``why`` it is refused."""
+    name = getattr(args, "closure_name", None)
+    if name is not None:
+        raise InputError("--closure", "left out", name, why)
+    if case is not None and case.is_kinetic:
+        raise InputError("--case", "a case of Haff's model (no closure.name)", case.source,
+                         f"closure.name = {case.values['closure']['name']!r}: {why}")
+
+
 def to_float(name, text, allowed):
     """Return a number typed on the command line (the rules of grainflow.validate); the caller checks its range."""
     v = validate.to_float(name, text, allowed)
@@ -147,17 +228,42 @@ def case_from_flags(args, command):
         q = to_float("q", args.q, "in (0, inf)") if args.q is not None else 1.0
         args.slip_length = repr(slip_length_from_diffuse_fraction(to_float("diffuse_fraction", args.diffuse_fraction,
                                                                            "in (0, 1]"), q))
+    kinetic = _kinetic_command_line(args, si)
     for dest, key in DEST_KEY.items():
         v = getattr(args, dest, None)
         if v is None:
             continue
         if si and dest == "free_space":
             key = "si.free_space"
+        if kinetic and dest == "max_packing":
+            key = "closure.max_packing"  # the g0's phi_max
         overrides.append(f"{key}={v}")
     if getattr(args, "case", None):
         return Case.load(args.case, overrides)
     _check_channel_given(args, command, si)
     return Case.from_mapping({}, overrides, source="command line")
+
+
+def _kinetic_command_line(args, si) -> bool:
+    """True if the command line (--closure, or its --case file) names a kinetic closure; --closure needs --si."""
+    from ..case import Case
+
+    name = getattr(args, "closure_name", None)
+    case_si = False
+    if getattr(args, "case", None) and (getattr(args, "max_packing", None) is not None or (name is not None
+                                                                                         and not si)):
+        try:  # what the file says (its errors are reported when it is read with the overrides)
+            file = Case.load(args.case)
+        except InputError:
+            file = None
+        if file is not None:
+            name = name if name is not None else file.values["closure"]["name"]
+            case_si = file.values["si"]["enabled"] is True
+    if name is not None and not (si or case_si) and hasattr(args, "grain_diameter"):
+        raise InputError("--si", "given with a kinetic closure (it takes the channel in physical units: "
+                         "--grain-diameter, --channel-width, --grain-density, --restitution, --solid-fraction)",
+                         f"--closure {name}", "without --si")
+    return name is not None
 
 
 def _check_channel_given(args, command, si):

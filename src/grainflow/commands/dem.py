@@ -55,6 +55,9 @@ def _load_cases(args, files):
         overrides.append(f"dem.np={validate.integer('np', args.np, 1, 4096)}")
     cases = [Case.load(f, overrides) for f in files]
     for c in cases:
+        if c.is_kinetic:
+            raise InputError("case", "a case of Haff's model (no closure.name) for a DEM run", c.source,
+                             f"closure.name = {c.values['closure']['name']!r}: not yet for kinetic closures")
         if c.is_sweep:
             raise InputError("case", "single values for a DEM run (no lists or ranges)", c.source)
     return cases

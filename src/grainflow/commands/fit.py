@@ -13,12 +13,17 @@ from .common import (
     SI,
     SLIP,
     Command,
+    add_closure_flag,
     add_constant_and_wall_flags,
     add_param_flags,
     add_si_flags,
     case_from_flags,
+    refuse_kinetic,
     to_float,
 )
+
+#: why a kinetic closure is refused by grainflow fit
+_NOT_YET = "not yet for kinetic closures: grainflow fit fits Haff's model"
 
 #: parameter names of errors about the fit's own options -> their flag (they are no case keys: printed as they are)
 _OWN = {"plot": "--plot", "units": "--units", "y_unit": "--y-unit", "time": "--time",
@@ -50,10 +55,20 @@ def _add_fit(ft):
     add_param_flags(ft, " (default: as the data file records)")
     add_si_flags(ft, "physical units (--si): the channel of SI data, and the start")
     add_constant_and_wall_flags(ft)
+    add_closure_flag(ft, _NOT_YET)
 
 
 def _cmd_fit(args) -> int:
     """Fit the constants, then print the data, where the start values came from, and the fit."""
+    refuse_kinetic(args, _NOT_YET)
+    if args.case:
+        from ..case import Case
+
+        try:  # the file's own errors are reported where it is read with the flags
+            case = Case.load(args.case)
+        except InputError:
+            case = None
+        refuse_kinetic(args, _NOT_YET, case)
     given = _flags_given(args)  # before the data file fills in the others
     filled = {}  # flag destination -> where the data file records the value given to it
     try:

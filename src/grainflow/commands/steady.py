@@ -4,14 +4,20 @@ from __future__ import annotations
 
 from ..errors import InputError
 from .common import (
+    KINETIC_DEST_FLAG,
     Command,
+    add_closure_flag,
     add_constant_and_wall_flags,
     add_constant_flags,
+    add_kinetic_flags,
     add_param_flags,
     add_si_flags,
     case_from_flags,
+    check_kinetic_flags,
     emit,
+    kinetic_given,
     out_file,
+    refuse_kinetic,
     to_float,
 )
 
@@ -29,13 +35,19 @@ def _add_solve(s):
     fmt = s.add_mutually_exclusive_group()
     fmt.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     fmt.add_argument("--csv", metavar="FILE", help="write the profiles to FILE as CSV")
+    add_kinetic_flags(s)
 
 
 def _cmd_solve(args) -> int:
     """Solve one channel and print its summary or JSON, or write its CSV."""
     if args.csv:
         out_file(args.csv, "--csv")  # before the work
+    given = kinetic_given(args)  # before --diffuse-fraction becomes a slip length
     case = case_from_flags(args, "solve")
+    check_kinetic_flags(args, case, given)
+    if case.is_kinetic and case.is_sweep:
+        raise InputError("solve", "single values (a sweep of a kinetic closure runs from a case file: grainflow run)",
+                         "a range")
     if case.is_sweep:
         raise InputError("solve", "single values (use grainflow sweep for lists and ranges)", "a range")
     res = case.run()
@@ -54,6 +66,7 @@ def _add_invert(iv):
     add_param_flags(iv)
     add_constant_flags(iv)
     iv.add_argument("--json", action="store_true", help="print the solution as one JSON object")
+    add_closure_flag(iv, "not yet for kinetic closures: grainflow invert solves Haff's model")
 
 
 def _cmd_invert(args) -> int:
@@ -62,12 +75,15 @@ def _cmd_invert(args) -> int:
 
     from ..inverse import free_space_for, wall_restitution_for
 
+    why = "not yet for kinetic closures: grainflow invert solves Haff's model"
+    refuse_kinetic(args, why)
     # the unknown itself need not be given: a placeholder, replaced by the solution
     if args.target_v0 is not None and args.wall_restitution is None:
         args.wall_restitution = "0.5"
     if args.target_u is not None and args.free_space is None:
         args.free_space = "0.1"
     case = case_from_flags(args, "invert")
+    refuse_kinetic(args, why, case)
     problem = case.problem()
     if args.target_v0 is not None:
         value, sol = wall_restitution_for(problem, to_float("wall_thermal_velocity", args.target_v0,
@@ -81,7 +97,7 @@ def _cmd_invert(args) -> int:
 
 
 SOLVE = Command("solve", "steady, fully developed channel (dimensionless, or --si)", _add_solve, _cmd_solve,
-                names_case_flags=True, flags={"n_points": "--points", "method": "--method"})
+                names_case_flags=True, flags={"n_points": "--points", "method": "--method", **KINETIC_DEST_FLAG})
 INVERT = Command("invert", "find e_w for a wall thermal velocity, or Delta H for a discharge", _add_invert, _cmd_invert,
                  names_case_flags=True, flags={"wall_thermal_velocity": "--target-wall-velocity",
                                                "mean_flow_velocity": "--target-mean-velocity"})

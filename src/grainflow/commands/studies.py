@@ -11,6 +11,7 @@ from .common import (
     add_param_flags,
     case_from_flags,
     out_folder,
+    refuse_kinetic,
 )
 
 _RESUME_HINT = "; finished chunks are kept: run the same command again to resume"
@@ -39,7 +40,9 @@ def _cmd_sweep(args) -> int:
     """Solve the product of the parameter values into NetCDF (and CSV) and print what was written."""
     from ..sweep import run_sweep
 
-    spec = case_from_flags(args, "sweep").sweep_spec()
+    case = case_from_flags(args, "sweep")
+    refuse_kinetic(args, "a sweep of a kinetic closure runs from its case file: grainflow run", case)
+    spec = case.sweep_spec()
     res = run_sweep(spec, args.out, csv=args.csv, workers=args.workers, scheduler=args.scheduler,
                     progress=args.progress, overwrite=args.overwrite)
     dims = " x ".join(f"{d}[{len(spec.values[d])}]" for d in spec.dims) or "one point"
@@ -79,6 +82,7 @@ def _cmd_map(args) -> int:
     overrides = [f"{DEST_KEY[d]}={getattr(args, d)}" for d in ("free_space", "wall_restitution", "t", "q", "r", "a")
                  if getattr(args, d) is not None]
     case = Case.load(args.case, overrides) if args.case else Case.from_mapping({}, overrides)
+    refuse_kinetic(args, "it does not apply: the regime map is of Haff's model", case)
     v = case.values
     common = {"free_space": v["channel"]["free_space"], "wall_restitution": v["wall"]["restitution"],
               "t": v["channel"]["t"], "q": v["channel"]["q"], "r": v["channel"]["r"], "a": v["wall"]["a"],

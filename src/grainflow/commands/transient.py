@@ -5,12 +5,17 @@ from __future__ import annotations
 from .. import validate
 from .common import (
     Command,
+    add_closure_flag,
     add_constant_and_wall_flags,
     add_param_flags,
     add_si_flags,
     case_from_flags,
     out_folder,
+    refuse_kinetic,
 )
+
+#: why a kinetic closure is refused by grainflow transient
+_HAFF_ONLY = "it does not apply: the transient solver is Haff's model only"
 
 _TRANSIENT = {  # CLI flag -> (destination, metavar, help) of grainflow transient
     "--t-end": ("t_end", "T", "last time in units sqrt(h/g) (default 1000; the run stops at the steady state)"),
@@ -40,12 +45,14 @@ def _add_transient(tr):
                     help="integrate to --t-end even after the steady state is reached")
     tr.add_argument("--overwrite", action="store_true", help="discard a checkpoint of another run in --out")
     tr.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+    add_closure_flag(tr, "does not apply (the transient solver is Haff's model only)")
 
 
 def _cmd_transient(args) -> int:
     """Integrate the channel in time and print the summary of the run."""
     from ..transient_output import run_transient_case
 
+    refuse_kinetic(args, _HAFF_ONLY)
     if args.transient_out is not None:
         out_folder(args.transient_out)
     if args.output_times is not None:  # a list or range stays a string for the case
@@ -54,6 +61,7 @@ def _cmd_transient(args) -> int:
         if getattr(args, dest) is not None:
             setattr(args, dest, '"' + getattr(args, dest).replace('"', "") + '"')
     case = case_from_flags(args, "transient")
+    refuse_kinetic(args, _HAFF_ONLY, case)
     print(run_transient_case(case, progress=args.progress, overwrite=args.overwrite).summary())
     return 0
 
