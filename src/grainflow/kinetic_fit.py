@@ -82,9 +82,10 @@ class KineticFitResult:
     def summary(self) -> str:
         """Readable multi-line summary: the constants with their errors, χ², what was fitted to what."""
         c = self.problem.closure
-        lines = [f"kinetic fit ({c.name or 'custom'} closure, d = {c.dimension}) to "
-                 f"{', '.join(self.observables)}: {self.n_data} points, {len(self.names)} constants, "
-                 f"{'error bars of the data' if self.error_bars else 'errors from the scatter'}"]
+        head = (f"kinetic fit ({c.name or 'custom'} closure, d = {c.dimension}) to "
+                f"{', '.join(self.observables)}: {self.n_data} points, {len(self.names)} constants, "
+                f"{'error bars of the data' if self.error_bars else 'errors from the scatter'}")
+        lines = [head]
         width = max(len(n) for n in self.names)
         for n in self.names:
             lines.append(f"  {n:{width}s} = {self.values[n]:.6g} ± {self.standard_errors[n]:.2g}")
