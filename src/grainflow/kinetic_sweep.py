@@ -73,7 +73,7 @@ from .sweep import (
     parse_values,
 )
 
-__all__ = ["KINETIC_STATUS", "KineticSweepSpec", "open_sweep", "run_kinetic_sweep", "sweepable_parameters"]
+__all__ = ["KINETIC_STATUS", "KineticSweepSpec", "open_sweep", "problem_at", "run_kinetic_sweep", "sweepable_parameters"]
 
 #: status code -> (flag meaning, what it means) of each point
 KINETIC_STATUS = {
@@ -568,7 +568,8 @@ def run_kinetic_sweep(base: KineticProblem, axes: dict, out, *, n_points=64, wor
     n_points : int
         Chebyshev intervals of each solve (refined where the profiles need more), in [8, 1024].
     workers : int, optional
-        Local processes (default: the cores this process may use). Ignored with ``scheduler``.
+        Local processes, up to 4 per core (default: the cores this process may use). Ignored with
+        ``scheduler``.
     scheduler : str, optional
         Address of a Dask distributed scheduler: chunks run as tasks on its workers.
     progress : bool or None
@@ -596,7 +597,7 @@ def run_kinetic_sweep(base: KineticProblem, axes: dict, out, *, n_points=64, wor
     spec = KineticSweepSpec.from_inputs(base, axes, n_points=n_points, chunk_size=chunk_size)
     out = check_output_file("out", out)
     if workers is not None and scheduler is None:
-        workers = validate.integer("workers", workers, 1, _cores())
+        workers = validate.integer("workers", workers, 1, 4 * _cores(), "a number of processes (up to 4 per core)")
     if progress is None:
         progress = bool(getattr(sys.stderr, "isatty", lambda: False)())
     elif not isinstance(progress, (bool, np.bool_)):
