@@ -742,9 +742,9 @@ def _slip_guess(sc: _Scaled, wall, phi, theta, stress) -> float:
         (tau_unit, _), _ = sc.wall(wall, phi, theta, 1.0)
     except InputError:
         return 1.0
-    if not (math.isfinite(tau_unit) and tau_unit > 0):
-        return 1.0
-    return min(max(stress / tau_unit, 1e-3), 1e3)
+    with np.errstate(all="ignore"):  # a nearly specular wall: the slip is huge, the bound takes it
+        guess = float(stress) / float(tau_unit) if math.isfinite(tau_unit) and tau_unit > 0 else 1.0
+    return min(max(guess, 1e-3), 1e3) if math.isfinite(guess) else 1e3
 
 
 def _initial_guess(problem: KineticProblem, sc: _Scaled, y, imat, w):
@@ -845,7 +845,8 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
         # ln Θ converges slowly); keep the log form's answer where the polish cannot improve it
         if not polished:
             try:
-                refined = _newton(problem, n, tol, max_iterations, sol, "linear", sources)
+                # from the log form's answer the linear form converges in a few iterations or not at all
+                refined = _newton(problem, n, tol, min(max_iterations, 20), sol, "linear", sources)
                 sol = dataclasses.replace(refined, iterations=sol.iterations + refined.iterations)
             except SolverError:
                 pass  # the log form's answer, if it passes the check below
@@ -859,7 +860,15 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
             raise SolverError(f"the profiles are not resolved with n_points = {n}: the energy budget closes only to "
                               f"{sol.budget_error:.1e} of the energy input (allowed {BUDGET_TOLERANCE:g}); {more}")
         n = min(2 * n, 1024)  # the coarse solution is a close start on the finer points
-        sol = _newton(problem, n, 1e-9, max_iterations, sol, "log", sources)
+        sol = _refined(problem, n, max_iterations, sol, continuation and sources is None, sources)
+
+
+def _refined(problem, n, max_iterations, coarse, continuation, sources=None):
+    """The solution on n intervals from a coarser one: the log form from it, else from the uniform start."""
+    try:
+        return _newton(problem, n, 1e-9, min(max_iterations, 30), coarse, "log", sources)
+    except SolverError:
+        return _robust(problem, n, max_iterations, None, continuation, sources)
 
 
 def _robust(problem, n, max_iterations, start, continuation, sources=None):
@@ -1196,7 +1205,8 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
     res, scale, _, (phi, theta, co, tau, rate, us0, us1, tw0, tw1, qw0, qw1) = out
     u = us0 + imat @ rate
     heat = float(w @ (co["viscosity"] * rate**2))
-    frictional_work = float(w @ (tau * rate)) - heat
+    # τγ̇ − μγ̇² is exactly zero without a frictional stress (the difference would be round-off)
+    frictional_work = 0.0 if sc.friction == "none" else float(w @ (tau * rate)) - heat
     diss = float(w @ co["dissipation"])
     slip_work = (tw0 * us0 if slip0 else 0.0) + (tw1 * us1 if slip1 else 0.0)
     # the walls' collisional losses: slip work minus the net flux into the flow
