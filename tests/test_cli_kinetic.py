@@ -142,6 +142,21 @@ def test_case_file_round_trips_and_runs(api, capsys, tmp_path):
     assert code == 0 and json.loads(out)["pressure"] == d["pressure"], err
 
 
+def test_invert_finds_the_mean_solid_fraction_of_the_api(capsys, tmp_path):
+    from grainflow.inverse import mean_solid_fraction_for
+
+    path = _kinetic_text(tmp_path)
+    code, out, err = _run(capsys, "invert", "--case", str(path), "--target-mean-velocity", "3", "--bracket", "0.01,0.34",
+                          "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    value, sol = mean_solid_fraction_for(CASES["lun-jj"][1](), mean_flow_velocity=3.0, bracket=(0.01, 0.34))
+    assert d["solved_for"] == f"mean_solid_fraction = {value!r}"
+    assert d["mean_flow_velocity"] == pytest.approx(3.0, rel=1e-9) and _same(d["pressure"], sol.pressure)
+    err = _error(capsys, "invert", "--case", str(path), "--target-wall-velocity", "1")
+    assert "--target-wall-velocity must be left out for a kinetic closure" in err
+
+
 def test_init_documents_the_registries_and_stays_haff(capsys, tmp_path):
     path = tmp_path / "case.toml"
     assert _run(capsys, "init", str(path))[0] == 0
@@ -183,7 +198,7 @@ def _error(capsys, *argv):
     (["solve", "--gamma", "0.1", "--delta", "0.01", "--free-space", "0.1", "--wall-restitution", "0.7",
       "--specularity", "0.5"], ["--specularity must be left out for Haff's model", "--closure"]),
     (["transient", "--closure", "lun"], ["--closure must be left out", "the transient solver is Haff's model only"]),
-    (["invert", "--closure", "lun", "--target-wall-velocity", "0.1"], ["--closure", "not yet for kinetic closures"]),
+    (["invert", "--closure", "lun", "--target-mean-velocity", "0.1"], ["--case must be given with --closure"]),
     (["fit", "profiles.csv", "--fit", "q", "--closure", "lun"], ["--closure", "not yet for kinetic closures"]),
 ])
 def test_bad_flags_are_one_line_naming_the_flag(capsys, argv, words):

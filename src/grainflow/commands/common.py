@@ -178,6 +178,11 @@ def check_kinetic_flags(args, case, given):
     """Refuse the flags ``given`` (case keys) that the case's model does not use, naming the flag and why."""
     if case.is_kinetic:  # --max-packing is the g0's
         given = ["closure.max_packing" if k == "si.max_packing" else k for k in given]
+        for key in given:
+            if key in ("channel.gamma", "channel.delta", "channel.free_space"):
+                raise InputError(key, f"left out for the {case.values['closure']['name']} closure",
+                                 case.values["channel"][key.split(".")[1]],
+                                 "Haff's dimensionless channel; a kinetic closure takes the channel in SI")
     elif not any(case.unused_reason(k) for k in given):
         return
     if getattr(args, "diffuse_fraction", None) is not None:

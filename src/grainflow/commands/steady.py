@@ -17,7 +17,6 @@ from .common import (
     emit,
     kinetic_given,
     out_file,
-    refuse_kinetic,
     to_float,
 )
 
@@ -66,24 +65,34 @@ def _add_invert(iv):
     add_param_flags(iv)
     add_constant_flags(iv)
     iv.add_argument("--json", action="store_true", help="print the solution as one JSON object")
-    add_closure_flag(iv, "not yet for kinetic closures: grainflow invert solves Haff's model")
+    add_closure_flag(iv, "with an SI --case file, the closure's channel; --target-mean-velocity then solves for its "
+                         "mean solid fraction")
+    iv.add_argument("--bracket", metavar="LO,HI", default=None,
+                    help="a kinetic closure: the mean solid fractions searched, 0 < LO < HI < phi_max (default 1 %% "
+                         "to 97 %% of phi_max); narrow it to the root you want where the target is reached twice")
 
 
 def _cmd_invert(args) -> int:
-    """Solve for e_w or Delta H and print the value with the solution."""
+    """Solve for e_w or Delta H (a kinetic closure: the mean solid fraction) and print the value with the solution."""
     import json
 
     from ..inverse import free_space_for, wall_restitution_for
 
-    why = "not yet for kinetic closures: grainflow invert solves Haff's model"
-    refuse_kinetic(args, why)
+    if args.closure_name is not None and not args.case:
+        raise InputError("--case", "given with --closure (grainflow invert takes a kinetic closure's channel from an "
+                         "SI case file)", None)
+    given = kinetic_given(args)  # before the placeholders
     # the unknown itself need not be given: a placeholder, replaced by the solution
     if args.target_v0 is not None and args.wall_restitution is None:
         args.wall_restitution = "0.5"
     if args.target_u is not None and args.free_space is None:
         args.free_space = "0.1"
     case = case_from_flags(args, "invert")
-    refuse_kinetic(args, why, case)
+    if case.is_kinetic:
+        return _invert_kinetic(args, case, given)
+    if args.bracket is not None:
+        raise InputError("--bracket", "left out for Haff's model (it brackets a kinetic closure's mean solid "
+                         "fraction)", args.bracket)
     problem = case.problem()
     if args.target_v0 is not None:
         value, sol = wall_restitution_for(problem, to_float("wall_thermal_velocity", args.target_v0,
@@ -96,8 +105,33 @@ def _cmd_invert(args) -> int:
     return 0
 
 
+def _invert_kinetic(args, case, given) -> int:
+    """The mean solid fraction of a kinetic closure's channel for a mean flow velocity (inverse.mean_solid_fraction_for)."""
+    import json
+
+    from ..inverse import mean_solid_fraction_for
+
+    check_kinetic_flags(args, case, given)
+    if args.target_v0 is not None:
+        raise InputError("--target-wall-velocity", "left out for a kinetic closure", args.target_v0,
+                         "not yet for kinetic closures; their channel is inverted for its mean solid fraction: "
+                         "--target-mean-velocity")
+    target = to_float("mean_flow_velocity", args.target_u, "a positive number")
+    bracket = None
+    if args.bracket is not None:
+        parts = args.bracket.split(",")
+        if len(parts) != 2:
+            raise InputError("--bracket", "two mean solid fractions LO,HI", args.bracket)
+        bracket = tuple(to_float("bracket", p, "two mean solid fractions LO,HI") for p in parts)
+    value, sol = mean_solid_fraction_for(case.kinetic_problem(), mean_flow_velocity=target, bracket=bracket,
+                                         n_points=case.kinetic_intervals)
+    line = f"mean_solid_fraction = {value!r}"
+    print(json.dumps({**sol.to_dict(), "solved_for": line}) if args.json else line + "\n" + sol.summary())
+    return 0
+
+
 SOLVE = Command("solve", "steady, fully developed channel (dimensionless, or --si)", _add_solve, _cmd_solve,
                 names_case_flags=True, flags={"n_points": "--points", "method": "--method", **KINETIC_DEST_FLAG})
 INVERT = Command("invert", "find e_w for a wall thermal velocity, or Delta H for a discharge", _add_invert, _cmd_invert,
                  names_case_flags=True, flags={"wall_thermal_velocity": "--target-wall-velocity",
-                                               "mean_flow_velocity": "--target-mean-velocity"})
+                                               "mean_flow_velocity": "--target-mean-velocity", "bracket": "--bracket"})
