@@ -63,10 +63,11 @@ def test_small_sweep_equals_point_by_point_solves(tmp_path):
                                    "mean_solid_fraction": j, "material.restitution": k})
                     for name, want in sols[i, j, k].scalars.items():
                         assert float(got[name]) == pytest.approx(want, rel=1e-12, abs=1e-300), name
-    # and each from the solver's own start: the same to Newton's tolerance (tol = 1e-10 on the
-    # scaled residuals: the two solves stop at different points inside it)
+    # and each from the solver's own start on the same points (a warm start keeps the points its
+    # refined neighbour needed): the same to Newton's tolerance (tol = 1e-10 on the scaled
+    # residuals: the two solves stop at different points inside it)
     for (i, j, k), sol in sols.items():
-        ref = solve_kinetic(sol.problem, n_points=32).scalars
+        ref = solve_kinetic(sol.problem, n_points=sol.y.size - 1).scalars
         scale = ref["shear_heating"] + abs(ref["wall_slip_work"])
         for name, want in ref.items():
             v = sol.scalars[name]

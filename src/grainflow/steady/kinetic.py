@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import itertools
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -257,6 +258,60 @@ def _grid(n: int):
     return y, dmat, imat, w
 
 
+class _ChebyshevProfile:
+    """A profile on [0, 1] as its Chebyshev series: crossings of a level and the maximum, to round-off.
+
+    A scan on 2001 points brackets every crossing and the maximum; Brent's method (on the
+    series) then places each crossing, and the maximum is refined where the derivative
+    series changes sign.
+    """
+
+    SCAN = np.linspace(0.0, 1.0, 2001)
+
+    def __init__(self, coef):
+        self.coef = np.asarray(coef, dtype=float)
+        self.scan = _cheb.chebval(2.0 * self.SCAN - 1.0, self.coef)
+
+    def __call__(self, y):
+        return float(_cheb.chebval(2.0 * y - 1.0, self.coef))
+
+    def crossings(self, level) -> list:
+        """The points in [0, 1] where the profile crosses ``level``, ascending."""
+        from scipy.optimize import brentq
+
+        f = self.scan - level
+        out = []
+        for k in np.flatnonzero(np.sign(f[:-1]) * np.sign(f[1:]) < 0):
+            a, b = self.SCAN[k], self.SCAN[k + 1]
+            out.append(float(brentq(lambda y: self(y) - level, a, b, xtol=1e-14, rtol=1e-14)))
+        out += [float(self.SCAN[k]) for k in np.flatnonzero(f == 0.0)]
+        return sorted(out)
+
+    def maximum(self) -> float:
+        """The largest value on [0, 1]."""
+        from scipy.optimize import brentq
+
+        k = int(np.argmax(self.scan))
+        best = float(self.scan[k])
+        d = _cheb.chebder(self.coef)
+        def slope(y):
+            return float(_cheb.chebval(2.0 * y - 1.0, d))
+
+        lo, hi = self.SCAN[max(k - 1, 0)], self.SCAN[min(k + 1, self.SCAN.size - 1)]
+        if 0 < k < self.SCAN.size - 1 and slope(lo) > 0 > slope(hi):
+            best = max(best, self(brentq(slope, lo, hi, xtol=1e-14, rtol=1e-14)))
+        return best
+
+    def width_below(self, level) -> float:
+        """The measure of {y in [0, 1] : profile(y) < level}, from the crossings."""
+        edges = [0.0, *self.crossings(level), 1.0]
+        total = 0.0
+        for a, b in itertools.pairwise(edges):
+            if b > a and self(0.5 * (a + b)) < level:
+                total += b - a
+        return total
+
+
 @lru_cache(maxsize=16)
 def _second_derivative(n: int):
     """D² on the points of :func:`_grid`."""
@@ -376,13 +431,21 @@ class KineticSolution:
     def thermal_velocity(self) -> np.ndarray:
         return np.sqrt(self.problem.closure.dimension * self.granular_temperature)
 
+    def _profile(self, name) -> _ChebyshevProfile:
+        """The Chebyshev interpolant of a profile, for roots and extrema to round-off."""
+        cache = self.__dict__.setdefault("_profiles", {})
+        if name not in cache:
+            cache[name] = _ChebyshevProfile(_to_chebyshev(self.y.size - 1) @ getattr(self, name))
+        return cache[name]
+
     @property
     def zero_stress_position(self) -> float:
-        """Where τ = 0, from the wall y = 0 (units of h)."""
-        yy = np.linspace(0.0, 1.0, 20001)
-        tau = self.evaluate(yy, "shear_stress")
-        k = int(np.argmin(np.abs(tau)))
-        return float(yy[k])
+        """Where τ = 0, from the wall y = 0 (units of h; the first crossing, 0 or 1 if τ keeps its sign)."""
+        tau = self._profile("shear_stress")
+        roots = tau.crossings(0.0)
+        if roots:
+            return roots[0]
+        return 1.0 if self.shear_stress[0] > 0 else 0.0
 
     @property
     def mean_flow_velocity(self) -> float:
@@ -394,24 +457,26 @@ class KineticSolution:
         """∫τ' = the weight carried by both walls, units ρ_b g h (1 unless at leading order, φ̄/φ_max … )."""
         return self.wall_stress + self.wall_stress_right
 
-    def _fine(self, name, points=20001):
-        yy = np.linspace(0.0, 1.0, points)
-        return yy, self.evaluate(yy, name)
-
     @property
     def shear_band_thickness(self) -> float:
         """Distance from the wall y = 0 where U − U(0) first reaches 99 % of max U − U(0) (units of h)."""
-        yy, u = self._fine("flow_velocity")
-        rise = u - u[0]
-        k = int(np.argmax(rise >= 0.99 * rise.max()))
-        return float(yy[k])
+        u = self._profile("flow_velocity")
+        u0 = float(self.flow_velocity[0])
+        top = u.maximum() - u0
+        if not top > 0:
+            return 0.0
+        hits = u.crossings(u0 + 0.99 * top)
+        return hits[0] if hits else 1.0
 
     def plug_fraction(self, threshold: float = 0.01) -> float:
-        """Fraction of the width where V < ``threshold`` × max V (grainflow's plug, as for Haff's model)."""
+        """Fraction of the width where V < ``threshold`` × max V (grainflow's plug, as for Haff's model).
+
+        V < c max V is ln Θ < ln Θ_max + 2 ln c: the width below that level of the interpolant of
+        ln Θ (smooth where Θ spans decades), from its crossings.
+        """
         threshold = real("threshold", threshold, Interval(0.0, 1.0, lo_open=True, hi_open=True))
-        _, theta = self._fine("log_granular_temperature")
-        v = np.exp(0.5 * theta)
-        return float(np.mean(v < threshold * v.max()))
+        z = self._profile("log_granular_temperature")
+        return z.width_below(z.maximum() + 2.0 * math.log(threshold))
 
     @property
     def discharge_si(self) -> float:
@@ -482,17 +547,17 @@ class KineticSolution:
             "wall_solid_fraction": float(self.solid_fraction[0]),
             "wall_solid_fraction_right": float(self.solid_fraction[-1]),
             "center_solid_fraction": mid("solid_fraction"),
-            "max_solid_fraction": float(np.max(self._fine("solid_fraction")[1])),
+            "max_solid_fraction": self._profile("solid_fraction").maximum(),
             "wall_granular_temperature": float(self.granular_temperature[0]),
             "wall_granular_temperature_right": float(self.granular_temperature[-1]),
             "center_granular_temperature": math.exp(mid("log_granular_temperature")),
             "wall_thermal_velocity": float(v[0]), "wall_thermal_velocity_right": float(v[-1]),
             "center_thermal_velocity": math.sqrt(p.closure.dimension * math.exp(mid("log_granular_temperature"))),
             "max_thermal_velocity": math.sqrt(p.closure.dimension
-                                              * math.exp(float(np.max(self._fine("log_granular_temperature")[1])))),
+                                              * math.exp(self._profile("log_granular_temperature").maximum())),
             "wall_slip_velocity": self.wall_slip_velocity, "wall_slip_velocity_right": self.wall_slip_velocity_right,
             "center_flow_velocity": mid("flow_velocity"),
-            "max_flow_velocity": float(np.max(self._fine("flow_velocity")[1])),
+            "max_flow_velocity": self._profile("flow_velocity").maximum(),
             "mean_flow_velocity": self.mean_flow_velocity,
             "mass_flow_velocity": float(w @ (self.solid_fraction * self.flow_velocity) / (w @ self.solid_fraction)),
             "shear_band_thickness": band, "shear_band_thickness_grains": band / p.delta,
@@ -783,7 +848,8 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
     ----------
     problem : KineticProblem
     n_points : int
-        Chebyshev intervals n (n + 1 points), in [8, 1024].
+        Chebyshev intervals n (n + 1 points), in [8, 1024]; with ``refine``, at least those of
+        ``start`` (a start refined to more points says this problem needs them too).
     tol : float
         Newton stops when every scaled residual is below ``tol`` (rows scaled by the size of
         their own terms), in [1e-15, 1e-3].
@@ -830,6 +896,8 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
         raise InputError("sources", "a function of the points y returning a dict of source terms", sources)
     if not isinstance(refine, (bool, np.bool_)):
         raise InputError("refine", "true or false", refine)
+    if start is not None and start.y.size - 1 > n and refine and sources is None:
+        n = start.y.size - 1  # the start needed more points (a refined neighbour): so will this problem
     sol, polished = None, False
     if start is not None and start.y.size - 1 == n:
         # a start on the same points is close: the linear form alone converges from it (half the work)
@@ -1158,7 +1226,12 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
         raise SolverError("the start of the kinetic solver is outside the closure's range")
     norm = float(np.max(np.abs(out[0] / out[1])))
     it = 0
+    history = [norm]
     while norm > tol:
+        # the linear form starts close to its answer: a residual that has not halved in four iterations
+        # is at the floor of an unresolved discretisation, not on its way down
+        if form == "linear" and it >= 4 and norm > 0.5 * history[-5]:
+            raise SolverError(f"the linear form stagnated at a scaled residual {norm:.2e} after {it} iterations")
         if it >= max_iterations:
             raise SolverError(f"the kinetic solver did not converge in {max_iterations} Newton iterations "
                               f"(largest scaled residual {norm:.2e}); try more n_points or a start")
@@ -1196,6 +1269,7 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
                                   f"(largest scaled residual {norm:.2e})")
         x, out = trial, new
         norm = float(np.max(np.abs(out[0] / out[1])))
+        history.append(norm)
         if not np.isfinite(norm):
             raise SolverError("the kinetic solver produced a non-finite residual")
         # at the round-off floor: a full step that changed nothing, with the residual near tol
@@ -1256,8 +1330,9 @@ def _yielded_fraction(sc, y, co, tau) -> float:
     """
     if sc.friction != "coulomb":
         return 1.0
-    n = y.size - 1
-    fine = 2.0 * np.linspace(0.0, 1.0, 20001) - 1.0
-    x = 2.0 * y - 1.0
-    excess = np.abs(_cheb.chebval(fine, _cheb.chebfit(x, tau, n))) - _cheb.chebval(fine, _cheb.chebfit(x, co["yield"], n))
-    return float(np.mean(excess > 0))
+    to_coef = _to_chebyshev(y.size - 1)
+    # |τ| − Y changes sign where τ − Y or τ + Y does (Y ≥ 0): the yielded width is where both
+    # τ − Y > 0 or τ + Y < 0
+    above = _ChebyshevProfile(to_coef @ (tau - co["yield"]))
+    below = _ChebyshevProfile(to_coef @ (-tau - co["yield"]))
+    return float((1.0 - above.width_below(0.0)) + (1.0 - below.width_below(0.0)))
