@@ -210,6 +210,20 @@ def _describe(model) -> dict:
     return out
 
 
+def _wall_text(described: dict) -> str:
+    """A wall law as name(constant=value, ...), only the constants its law uses.
+
+    Johnson–Jackson's wall friction and φ′_0 enter only Li & Benyahia's variable specularity;
+    switches that are off and optional constants left out are not listed.
+    """
+    skip = {"model"}
+    if described.get("variable_specularity") is False:
+        skip |= {"variable_specularity", "wall_friction", "specularity_at_zero_slip"}
+    items = [(k, v) for k, v in described.items() if k not in skip and v is not None]
+    return described["model"] + "(" + ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
+                                                for k, v in items) + ")"
+
+
 def haff_problem(gamma, delta, free_space, wall_restitution, t=1.0, q=1.0, r=1.0, a=1.0, b=1.0,
                  dimension=3, slip_length=0.0):
     r"""Haff's channel (γ, δ, ΔH, e_w, t, q, r, a) as a :class:`KineticProblem` at leading order.
@@ -615,8 +629,7 @@ class KineticSolution:
         """Readable multi-line summary."""
         p = self.problem
         walls = [_describe(w) for w in p.walls]
-        wall_text = lambda d: d["model"] + "(" + ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
-                                                            for k, v in d.items() if k != "model" and v is not None) + ")"
+        wall_text = _wall_text
         head = (f"grainflow kinetic channel: closure {p.closure.name or 'custom'} (d = {p.closure.dimension}, "
                 f"max packing {p.closure.phi_max:g}, friction {getattr(p.closure.frictional, 'name', 'custom')}), "
                 f"h = {p.channel_width:g} m = {1 / p.delta:g} d, mean solid fraction {p.mean_solid_fraction:g}, "
