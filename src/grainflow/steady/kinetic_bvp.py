@@ -50,9 +50,9 @@ balance, the wall laws' analytic derivatives — except the derivatives of the D
 K, which needs second derivatives of p and is differenced centrally (the Jacobian steers
 Newton only; the solution does not depend on it).
 
-These are the equations of :func:`~grainflow.steady.kinetic.solve_kinetic` (kinetic.py as of
-its frictional-stress and Dufour-flux revision, whose module docstring still lists the
-balances without those two terms).
+These are the equations :func:`~grainflow.steady.kinetic.solve_kinetic` solves since its
+frictional-stress and Dufour-flux revision (its module docstring's list of balances predates
+those two terms; its code and docs/model.md have them).
 """
 
 from __future__ import annotations
@@ -627,7 +627,8 @@ def solve_kinetic_bvp(problem: KineticProblem, start=None, tol: float = 1e-10, m
     tol : float
         ``solve_bvp``'s tolerance on the relative collocation residual, in [1e-13, 1e-2]. Its
         error control is on the residual, |S' − f|/(1 + |f|) on each mesh interval, not on the
-        error in P or u; in these units an error in P of about 1e-3 × tol is typical.
+        error in P or u; on channels of 20–40 grains the error in P and u is 1e-4 to 1e-3 × tol
+        (tol = 1e-5: ~5e-9; 1e-6: ~5e-10; 1e-8: ~1e-12).
     max_nodes : int
         Largest mesh ``solve_bvp`` may refine to, in [10, 10⁷].
     nodes : int, optional
