@@ -958,7 +958,10 @@ def _robust(problem, n, max_iterations, start, continuation, sources=None):
     try:
         # from the uniform start Newton either converges in a few tens of iterations or not at
         # all: do not spend the whole allowance before continuing from a narrow channel
-        direct = max_iterations if start is not None or not continuation else min(max_iterations, 30)
+        # (in a wide channel the uniform start is far from the answer and the continuation from 10 d
+        # costs about as much as 20 iterations: give the direct attempt 12)
+        wide = problem.channel_width > 12.0 * problem.material.diameter
+        direct = max_iterations if start is not None or not continuation else min(max_iterations, 12 if wide else 30)
         return _newton(problem, n, tol, direct, start, "log", sources)
     except SolverError as first:
         if not continuation or start is not None:
