@@ -976,25 +976,29 @@ def _robust(problem, n, max_iterations, start, continuation, sources=None):
     sol = None
     while sol is None:
         try:
-            sol = _newton(dataclasses.replace(problem, channel_width=h), n, tol, max_iterations, None)
+            sol = _newton(dataclasses.replace(problem, channel_width=h), n, tol, min(max_iterations, 40), None)
         except SolverError:
             h = 0.5 * (h + d)  # narrower still
             if h < 1.5 * d:
                 raise SolverError(f"{failure}; continuation from a narrow channel found no start either") from None
+    # a budget, so that a problem the continuation cannot reach fails in seconds, not minutes: a
+    # step from a close start converges in a few iterations or not at all, a step below 1 % of the
+    # width is not progress, and 60 steps reach any width a smooth path reaches
     step = math.log(h_target / h) / 4
-    steps = 0
+    steps, per_step = 0, min(max_iterations, 25)
     while h < h_target:
         h_next = min(h_target, h * math.exp(step))
         try:
-            sol = _newton(dataclasses.replace(problem, channel_width=h_next), n, tol, max_iterations, sol)
+            sol = _newton(dataclasses.replace(problem, channel_width=h_next), n, tol, per_step, sol)
             h = h_next
             step *= 1.5
         except SolverError:
             step *= 0.5
-            if step < 1e-3:
-                raise SolverError(f"{failure}; continuation in the channel width stalled at h = {h / d:.4g} d "
-                                  f"of {h_target / d:.4g} d") from None
         steps += 1
+        if h < h_target and (step < 1e-2 or steps >= 60):
+            raise SolverError(f"{failure}; continuation in the channel width stalled at h = {h / d:.4g} d "
+                              f"of {h_target / d:.4g} d (a band thinner than {n} points resolve, or no "
+                              "steady state there)") from None
     return sol
 
 
