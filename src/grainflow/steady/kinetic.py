@@ -919,7 +919,15 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
         except SolverError:
             pass
     if sol is None:
-        sol = _robust(problem, n, max_iterations, start, continuation and sources is None, sources)
+        try:
+            sol = _robust(problem, n, max_iterations, start, continuation and sources is None, sources)
+        except SolverError as exc:
+            if getattr(problem.closure.dufour_model, "dufour_form", None) == "mfix":
+                # measured: the effective conductivity falls to 0.2 κ at φ = 0.73 (φ̄ = 0.5, h = 16 d)
+                raise SolverError(f"{exc}; note: with MFIX's form of the Garzó–Dufty φ-gradient flux the "
+                                  "effective conductivity κ − μ_φ (∂p/∂Θ)/(∂p/∂φ) vanishes in a dense core "
+                                  "(dufour_form='log-derivative' keeps it positive)") from None
+            raise
     iterations = 0
     while True:
         # polish in the linear form (the polynomial through Θ: spectral accuracy where the log form's
@@ -1256,6 +1264,10 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
             raise SolverError(f"the kinetic solver did not converge in {max_iterations} Newton iterations "
                               f"(largest scaled residual {norm:.2e}); try more n_points or a start")
         it += 1
+        if out[2] is None:  # accepted after backtracking: the Jacobian at the accepted point
+            out = system(x)
+            if out is None:
+                raise SolverError("the kinetic solver left the closure's range at an accepted step")
         res, scale, jac, _ = out
         try:
             step = np.linalg.solve(jac, -res)
@@ -1277,7 +1289,9 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
             merit = float(np.linalg.norm(res / scale))
         while True:
             trial = x + lam * step
-            new = system(trial)
+            # a full step is usually taken: its Jacobian is needed next; a backtracking trial needs
+            # only its residual (the Jacobian is most of the cost of an evaluation)
+            new = system(trial, want_jacobian=lam == 1.0)
             if new is not None:
                 with np.errstate(all="ignore"):
                     new_merit = float(np.linalg.norm(new[0] / scale))
