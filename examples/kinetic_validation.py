@@ -58,18 +58,30 @@ def main():
     print("| closure | walls | φ̄ | P (n = 24) | P (n = 48) | P (n = 96) | change 24→48 | change 48→96 | "
           "slip U(0) | mean U | weight − 1 | budget |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for name in ("lun", "gidaspow", "syamlal", "garzo-dufty"):
+    closures = {"lun": closure("lun"), "gidaspow": closure("gidaspow"), "syamlal": closure("syamlal"),
+                "garzo-dufty": closure("garzo-dufty"),
+                "garzo-dufty (log-derivative Dufour)": closure("garzo-dufty", dufour_form="log-derivative")}
+    for name, model in closures.items():
         for unequal in (False, True):
             for phibar in (0.1, 0.3, 0.5):
                 right = JohnsonJacksonWall(specularity=0.1, wall_restitution=0.7) if unequal else None
-                p = KineticProblem(closure(name), grains, 0.02, phibar, JohnsonJacksonWall(0.5, 0.9), right)
-                sols = [solve_kinetic(p, n_points=n) for n in (24, 48, 96)]
-                ps = [x.pressure for x in sols]
+                p = KineticProblem(model, grains, 0.02, phibar, JohnsonJacksonWall(0.5, 0.9), right)
+                # exactly n points each (refine=False): the columns measure the grid convergence
+                sols = []
+                for n in (24, 48, 96):
+                    try:
+                        sols.append(solve_kinetic(p, n_points=n, refine=False))
+                    except SolverError as exc:
+                        sols.append(exc)
+                cells = [f"{x.pressure:.10f}" if not isinstance(x, Exception) else
+                         ("unresolved" if "not resolved" in str(x) else "no solution") for x in sols]
+                ps = [x.pressure if not isinstance(x, Exception) else np.nan for x in sols]
                 s = sols[-1]
-                print(f"| {name} | {'unequal' if unequal else 'equal'} | {phibar} | {ps[0]:.10f} | {ps[1]:.10f} | "
-                      f"{ps[2]:.10f} | {abs(ps[1] / ps[0] - 1):.1e} | {abs(ps[2] / ps[1] - 1):.1e} | "
-                      f"{s.wall_slip_velocity:.4f} | {s.mean_flow_velocity:.4f} | {s.weight - 1:.1e} | {budget(s):.1e} |")
-
+                tail = ("| " + " | ".join(["–"] * 4) + " |") if isinstance(s, Exception) else (
+                    f"| {s.wall_slip_velocity:.4f} | {s.mean_flow_velocity:.4f} | {s.weight - 1:.1e} | {budget(s):.1e} |")
+                print(f"| {name} | {'unequal' if unequal else 'equal'} | {phibar} | {' | '.join(cells)} | "
+                      f"{abs(ps[1] / ps[0] - 1):.1e} | {abs(ps[2] / ps[1] - 1):.1e} {tail}".replace("nan", "–"),
+                      flush=True)
 
 if __name__ == "__main__":
     main()
