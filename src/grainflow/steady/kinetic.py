@@ -7,15 +7,18 @@ Fully developed flow, u = u(y) along x, depends on y only, and so do φ(y) and t
 temperature Θ(y). The balances are
 
 * transverse momentum: the normal stress is uniform, p(φ, Θ) + p_f(φ) = P;
-* axial momentum: the shear stress carries the weight, dτ/dy = −ρ_p φ g, τ = μ du/dy, so
-  τ(y) = τ_0 − ρ_p g ∫₀^y φ dy';
-* fluctuation energy: d/dy(κ dΘ/dy) + τ du/dy − Γ = 0 (conduction, shear heating τ²/μ,
+* axial momentum: the shear stress carries the weight, dτ/dy = −ρ_p φ g, so
+  τ(y) = τ_0 − ρ_p g ∫₀^y φ dy', with τ = μγ̇ + τ_f(φ, γ̇), γ̇ = du/dy: the frictional stress
+  is OpenFOAM's linear μ_f γ̇ or a Coulomb yield p_f sin ϕ sign γ̇, so γ̇ = τ/(μ + μ_f) or
+  sign τ max(|τ| − p_f sin ϕ, 0)/μ (a plug where the grains do not yield);
+* fluctuation energy: d/dy(κ dΘ/dy + μ_φ dφ/dy) + μγ̇² − Γ = 0 (conduction, Garzó–Dufty's
+  φ-gradient flux, shear heating by the kinetic stress — the frictional work is heat —,
   collisional dissipation);
 * mass: (1/h) ∫₀^h φ dy = φ̄;
 * each wall: its law's shear stress against the slip u_s, τ(0) = τ_w0(u_s0),
   −τ(h) = τ_w1(u_s1) (no slip: u_s = 0 and the stress is what the flow needs), and its
   net flux of fluctuation energy into the flow, −κΘ'(0) = q_w0, κΘ'(h) = q_w1;
-* the velocity: u(h) − u(0) = ∫₀^h τ/μ dy, with u(0) = u_s0 and u(h) = u_s1.
+* the velocity: u(h) − u(0) = ∫₀^h γ̇ dy, with u(0) = u_s0 and u(h) = u_s1.
 
 Unknowns: φ and ln Θ at the Chebyshev points, the pressure P, the wall stress τ_0 and the
 slip velocities of slipping walls. All balances are collocated and solved together by
