@@ -279,6 +279,10 @@ SCHEMA = {
         "bin_width": (_DEM["bin_width"], "bin width across the channel, grain diameters"),
         "np": (_DEM["mpi_ranks"], "MPI ranks per run"),
         "fit": (",".join(DEFAULT_FIT), "model constants fitted to the DEM profiles (comma-separated, or none)"),
+        "closures": (None, ("kinetic-theory closures beside the DEM, the same grains and no fitting: comma-separated "
+                            "names of grainflow.closures.available(), or all (default: none); kinetic.md, "
+                            "summary.txt and compare.png")),
+        "specularity": (None, "Johnson-Jackson specularity of both walls for dem.closures, in [0, 1] (default 0.5)"),
         "out": ("dem.out", "output folder: dem.nc, profiles.csv, compare.png, series.png, table.csv, LAMMPS files"),
     },
     "output": {

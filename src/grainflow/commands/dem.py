@@ -57,7 +57,8 @@ def _load_cases(args, files):
     for c in cases:
         if c.is_kinetic:
             raise InputError("case", "a case of Haff's model (no closure.name) for a DEM run", c.source,
-                             f"closure.name = {c.values['closure']['name']!r}: not yet for kinetic closures")
+                             f"closure.name = {c.values['closure']['name']!r}: the DEM is compared with Haff's "
+                             "model; set kinetic closures beside it by dem.closures")
         if c.is_sweep:
             raise InputError("case", "single values for a DEM run (no lists or ranges)", c.source)
     return cases
@@ -102,14 +103,19 @@ def _print_results(outs, results) -> int:
         print(result.summary())
         if cmp is not None:
             print(cmp.summary())
-        print(f"wrote {out}/ (dem.nc, series.png" + (", compare.png, table.csv, profiles.csv" if cmp else "") + ")")
+            if cmp.kinetic is not None:
+                print(cmp.kinetic_markdown())
+        kinetic = ", kinetic.md" if cmp is not None and cmp.kinetic is not None else ""
+        print(f"wrote {out}/ (dem.nc, series.png" + (", compare.png, table.csv, profiles.csv" if cmp else "")
+              + kinetic + ")")
     return status
 
 
 DEM = Command("dem", "the same channel as a LAMMPS particle simulation, compared with the model", _add_dem, _cmd_dem,
               description="Discrete-element simulation (LAMMPS) of the case's channel: frozen-grain walls, "
                           "steady-state detection, block-averaged profiles, the model side by side (figure, "
-                          "table, fit). Runs resume from their restart files: run the same command again.",
+                          "table, fit) and, with dem.closures, kinetic-theory closures of the same grains "
+                          "(kinetic.md). Runs resume from their restart files: run the same command again.",
               interrupt_hint="; finished segments are kept: run the same command again to resume from the last "
                              "restart file",
               flags={"jobs": "--jobs", "np": "--np", "out": "--out"})

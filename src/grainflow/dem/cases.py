@@ -15,8 +15,8 @@ import math
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from ..errors import InputError, SolverError
 from ..density import DensityLaw
+from ..errors import InputError, SolverError
 from .channel import DemChannel, DemNumerics
 
 _NUMERICS = ("steps_per_contact", "initial_temperature", "seed", "t_max", "segment", "window", "drift_tolerance",
@@ -81,22 +81,65 @@ def run_dem_case(case, out=None, *, progress=True, overwrite=False, label=None, 
 
     Writes into ``out`` (default ``dem.out``): ``dem.nc`` (profiles, series, scalars), ``profiles.csv``
     (the fit's CSV format), ``series.png``, and for a steady run ``compare.png``, ``table.csv``,
-    ``table.md``, ``fit.json``, plus ``case.toml`` and ``summary.txt``.
+    ``table.md``, ``fit.json`` (and ``kinetic.md`` with ``dem.closures``), plus ``case.toml`` and
+    ``summary.txt``.
 
     Returns
     -------
     (DemResult, Comparison or None)
     """
-    from .compare import compare, pick_fit_names, plot_comparison, plot_series
     from .run import run_dem
 
-    channel, numerics, problem = dem_setup(case)
-    fit_names = pick_fit_names(case.values["dem"]["fit"])
+    channel, numerics, _ = dem_setup(case)
+    kinetic_settings(case)  # before the run: a bad closure name is an input error, not a failed comparison
     out = Path(out if out is not None else case.values["dem"]["out"])
     out.mkdir(parents=True, exist_ok=True)
     (out / "case.toml").write_text(case.to_toml())
     result = run_dem(channel, numerics, out / "lammps", progress=progress, overwrite=overwrite,
                      label=label or out.name, lammps=lammps, position=position)
+    return result, write_outputs(case, result, out)
+
+
+def kinetic_settings(case) -> tuple:
+    """(closure names, specularity) of ``dem.closures`` and ``dem.specularity``: the kinetic-theory closures set
+    beside the DEM (none by default; ``all``: every registered one) and their walls' specularity (default 0.5)."""
+    from ..closures import available
+    from ..validate import Interval, real, suggest
+
+    d = case.values["dem"]
+    text = d["closures"]
+    known = tuple(available())
+    if text is None:
+        names = ()
+    elif isinstance(text, (list, tuple)):
+        names = tuple(str(x).strip() for x in text)
+    elif isinstance(text, str):
+        names = tuple(x.strip() for x in text.split(",") if x.strip())
+    else:
+        raise InputError("dem.closures", "comma-separated names among " + ", ".join(known) + ", all or none", text)
+    if names in ((), ("none",)):
+        names = ()
+    elif names == ("all",):
+        names = known
+    for n in names:
+        if n not in known:
+            raise InputError("dem.closures", "comma-separated names among " + ", ".join(known) + ", all or none", n,
+                             suggest(n, known))
+    if len(set(names)) != len(names):
+        raise InputError("dem.closures", "each closure once", text)
+    spec = 0.5 if d["specularity"] is None else real("dem.specularity", d["specularity"], Interval(0.0, 1.0))
+    return names, spec
+
+
+def write_outputs(case, result, out):
+    """Every output of a finished run in ``out`` but case.toml (:func:`run_dem_case`; the LAMMPS files are
+    ``out``/lammps): the analysis of a run again, without LAMMPS. Returns the Comparison, or None."""
+    from .compare import compare, pick_fit_names, plot_comparison, plot_series, with_kinetic
+
+    _, _, problem = dem_setup(case)
+    fit_names = pick_fit_names(case.values["dem"]["fit"])
+    closures, specularity = kinetic_settings(case)
+    out = Path(out)
     ds = result.to_dataset()
     ds.to_netcdf(out / "dem.nc")
     cmp = None
@@ -106,6 +149,8 @@ def run_dem_case(case, out=None, *, progress=True, overwrite=False, label=None, 
     else:
         _write_profiles_csv(result, out / "profiles.csv", problem)
         cmp = compare(result, problem, fit_names)
+        if closures:
+            cmp = with_kinetic(cmp, closures, specularity=specularity)
         plot_comparison(cmp, out / "compare.png")
         plot_series(result, out / "series.png", cmp.startup)
         cmp.write_table(out / "table.csv")
@@ -119,8 +164,11 @@ def run_dem_case(case, out=None, *, progress=True, overwrite=False, label=None, 
                 "rise_time_model": None if cmp.startup is None else cmp.startup["rise_time_model"]},
                 indent=1))
         text.append(cmp.summary())
+        if cmp.kinetic is not None:
+            (out / "kinetic.md").write_text(cmp.kinetic_markdown() + "\n")
+            text.append(cmp.kinetic_markdown())
     (out / "summary.txt").write_text("\n".join(text) + "\n")
-    return result, cmp
+    return cmp
 
 
 def _write_profiles_csv(result, path, problem=None):
@@ -191,6 +239,7 @@ def run_dem_cases(cases, outs, *, jobs=1, progress=True, overwrite=False):
         raise InputError("jobs", "an integer >= 1", jobs)
     for case in cases:  # every case is checked before any runs
         dem_setup(case)
+        kinetic_settings(case)
     from .lammps_io import find_lammps
 
     find_lammps()  # no output folder is made for a run that cannot start

@@ -20,19 +20,19 @@ centre-line velocity U(1/2).
 from __future__ import annotations
 
 import csv
-import math
 import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ..density import DensityLaw
 from ..errors import InputError, SolverError
 from ..fitting import FITTABLE, FitResult, ProfileData, fit_constants
 from ..problem import ChannelProblem
 from ..solution import solve_steady
 from .analysis import band_and_plug
-from ..density import DensityLaw
 from .channel import DEFAULT_FIT
 from .run import PLUG_THRESHOLD, DemResult
 
@@ -82,7 +82,7 @@ def rise_time(time, velocity, steady_value, fraction=0.9, smoothing=0.0):
     so the slow wandering of a small system's mean after it does not enter."""
     t, u = np.asarray(time, float), np.asarray(velocity, float)
     if smoothing > 0 and len(t) > 1:
-        w = max(1, int(round(smoothing / (t[1] - t[0]))))
+        w = max(1, int(round(smoothing / (t[1] - t[0]))))  # noqa: RUF046 (a numpy float's round)
         if w > 1:
             u = np.convolve(u, np.ones(w) / w, mode="valid")
             t = t[w - 1:] - 0.5 * (w - 1) * (t[1] - t[0])  # the centre of each window
@@ -133,6 +133,32 @@ class Comparison:
     fit_error: str | None
     startup: dict | None = None
     startup_error: str | None = None
+    #: the kinetic-theory closures beside the DEM (:func:`with_kinetic`): source -> row or a one-line reason
+    kinetic: dict | None = None
+    #: the kinetic solutions of the closures that apply (their curves in compare.png)
+    kinetic_solutions: dict = dataclasses.field(default_factory=dict)
+    specularity: float | None = None
+
+    def kinetic_markdown(self) -> str:
+        """The kinetic rows as a Markdown table (as examples/dem_kinetic.py prints them), after a line saying what
+        they are; '' without them."""
+        from .kinetic import ROW_COLUMNS
+
+        if self.kinetic is None:
+            return ""
+        head = (f"kinetic-theory closures beside the DEM (the same grains, no fitting; Johnson-Jackson walls with "
+                f"the DEM's wall restitutions, specularity {self.specularity:g}): velocities in sqrt(g h), P in "
+                "rho_b g h, the band in grain diameters")
+        lines = [head, "",
+                 "| source | " + " | ".join(KINETIC_HEAD[c] for c in ROW_COLUMNS) + " |",
+                 "|---|" + "---|" * len(ROW_COLUMNS)]
+        for name, row in self.kinetic.items():
+            if isinstance(row, str):
+                lines.append(f"| {name} | {row} |" + " |" * (len(ROW_COLUMNS) - 1))
+                continue
+            cells = ["–" if not math.isfinite(row[c]) else f"{row[c]:.3g}" for c in ROW_COLUMNS]
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        return "\n".join(lines)
 
     def table_markdown(self) -> str:
         head = "| | band (d) | plug fraction | slip U(0) | centre U(1/2) | mean U | wall P |"
@@ -215,6 +241,33 @@ def compare(result: DemResult, problem: ChannelProblem, fit_names=DEFAULT_FIT) -
                       startup_error=start_err)
 
 
+def with_kinetic(cmp: Comparison, closures=None, *, specularity: float = 0.5) -> Comparison:
+    """``cmp`` with the kinetic-theory closures beside the DEM (:func:`grainflow.dem.kinetic.kinetic_rows`; default:
+    every registered closure) and the solutions of those that apply, for compare.png."""
+    from ..steady.kinetic import solve_kinetic
+    from .kinetic import kinetic_problem, kinetic_rows
+
+    res = cmp.result
+    rows = kinetic_rows(res, closures, specularity=specularity)
+    solutions = {}
+    for name, row in rows.items():
+        if name == "DEM" or isinstance(row, str):
+            continue
+        options = {"length": 0.5 * res.channel.width} if name == "hrenya-sinclair" else {}  # as kinetic_rows
+        try:
+            solutions[name] = solve_kinetic(kinetic_problem(res.channel, name, specularity=specularity, **options))
+        except (InputError, SolverError) as exc:
+            rows[name] = f"fails: {exc}"
+    return dataclasses.replace(cmp, kinetic=rows, kinetic_solutions=solutions, specularity=float(specularity))
+
+
+def _kinetic_profiles(sol, y) -> dict:
+    """U, V = sqrt(D Theta/(g h)) and the solid fraction of a kinetic solution on ``y``."""
+    return {"flow_velocity": sol.evaluate(y, "flow_velocity"),
+            "thermal_velocity": np.sqrt(sol.problem.closure.dimension * np.exp(sol.evaluate(y, "log_granular_temperature"))),
+            "solid_fraction": sol.evaluate(y, "solid_fraction")}
+
+
 def plot_comparison(cmp: Comparison, path) -> Path:
     """Four panels — U, V, ν, T_xx/T_yy against Y — DEM with error bars, model with case and fitted constants.
 
@@ -239,12 +292,17 @@ def plot_comparison(cmp: Comparison, path) -> Path:
     if cmp.fit is not None:
         curves.append(("model, fitted constants", cmp.fit.problem, "k", "-"))
     models = [(lbl, _model_profiles(pr, yy, dim), c, ls) for lbl, pr, c, ls in curves]
+    for (name, sol), (c, ls) in zip(cmp.kinetic_solutions.items(), _KINETIC_STYLES):
+        models.append((f"kinetic theory: {name}", _kinetic_profiles(sol, yy), c, ls))
+    extra = len(models) - len(curves)  # legend rows under the panels: the figure grows by them
     panels = [("flow_velocity", LABELS["U"], "(a) flow velocity"), ("thermal_velocity", LABELS["V_dem"],
                                                                      "(b) thermal velocity"),
               ("solid_fraction", LABELS["nu"], "(c) solid fraction"),
               ("anisotropy", LABELS["anisotropy"] + " (along / across the flow)", "(d) anisotropy")]
     with figure_style():
-        fig, axes = new_figure(2, 2, width=PAGE, height=5.4, sharex=True)
+        ncols = 2 if not extra else 3
+        rows = math.ceil((len(models) + 2) / ncols)
+        fig, axes = new_figure(2, 2, width=PAGE, height=5.4 if not extra else 5.4 + 0.16 * (rows + 1), sharex=True)
         for ax, (key, label, title) in zip(axes.ravel(), panels):
             ax.errorbar(p["Y"], p[key], yerr=p[key + "_err"], fmt="o", ms=3, color="C0", ecolor="C0", elinewidth=0.8,
                         label="DEM (block means ± standard error)", zorder=3)
@@ -264,7 +322,7 @@ def plot_comparison(cmp: Comparison, path) -> Path:
         entries.update(zip(*reversed(axes[1, 1].get_legend_handles_labels())))
         labels = sorted(entries, key=lambda k: not k.startswith("DEM"))
         handles = [entries[k] for k in labels]
-        fig.legend(handles, labels, loc="outside lower center", ncols=2)
+        fig.legend(handles, labels, loc="outside lower center", ncols=ncols)
         ch = res.channel
         ew = f"$e_w = {ch.wall_restitution:g}$"
         if ch.restitution_right != ch.wall_restitution:
@@ -276,8 +334,21 @@ def plot_comparison(cmp: Comparison, path) -> Path:
             bound = set(cmp.fit_at_bounds)
             title += "\nfitted: " + ", ".join(f"{_FIT_SYMBOLS.get(n, n)} = {cmp.fit.values[n]:.3g}"
                                               + (" (at a bound)" if n in bound else "") for n in cmp.fit.names)
+        if extra:
+            title += ("\nkinetic theory, the same grains, no fitting: Johnson–Jackson walls with the DEM's $e_w$, "
+                      f"specularity $\\varphi' = {cmp.specularity:g}$")
         fig.suptitle(title)
         return save_figure(fig, path)
+
+
+#: colours and line styles of the kinetic closures' curves (the DEM is C0, the case constants C1, the fit black)
+_KINETIC_STYLES = (("C2", "-."), ("C3", (0, (1, 1))), ("C4", (0, (5, 1.5, 1, 1.5, 1, 1.5))), ("C5", (0, (7, 2))),
+                   ("C6", (0, (3, 1, 1, 1))), ("C8", (0, (2, 2))), ("C9", (0, (9, 2, 2, 2))))
+#: the columns of the kinetic table and their heads (those of examples/dem_kinetic.py)
+KINETIC_HEAD = {"shear_band_thickness_grains": "band / d", "plug_fraction": "plug", "slip_velocity": "U(0)",
+                "centre_velocity": "U(1/2)", "mass_mean_velocity": "grain-weighted mean U",
+                "width_mean_velocity": "width mean U", "wall_pressure": "P", "wall_thermal_velocity": "V(0)",
+                "centre_solid_fraction": "φ(1/2)"}
 
 
 #: the fitted constants as they are written in a title
@@ -355,4 +426,12 @@ def pick_fit_names(text) -> tuple:
     return names
 
 
-__all__ = ["compare", "plot_comparison", "plot_series", "Comparison", "profile_data", "DEFAULT_FIT"]
+__all__ = [
+    "DEFAULT_FIT",
+    "Comparison",
+    "compare",
+    "plot_comparison",
+    "plot_series",
+    "profile_data",
+    "with_kinetic",
+]
