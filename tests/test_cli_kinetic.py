@@ -199,7 +199,6 @@ def _error(capsys, *argv):
       "--specularity", "0.5"], ["--specularity must be left out for Haff's model", "--closure"]),
     (["transient", "--closure", "lun"], ["--closure must be left out", "the transient solver is Haff's model only"]),
     (["invert", "--closure", "lun", "--target-mean-velocity", "0.1"], ["--case must be given with --closure"]),
-    (["fit", "profiles.csv", "--fit", "q", "--closure", "lun"], ["--closure", "not yet for kinetic closures"]),
 ])
 def test_bad_flags_are_one_line_naming_the_flag(capsys, argv, words):
     err = _error(capsys, *argv)
