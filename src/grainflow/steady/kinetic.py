@@ -278,12 +278,13 @@ def _grid(n: int):
 class _ChebyshevProfile:
     """A profile on [0, 1] as its Chebyshev series: crossings of a level and the maximum, to round-off.
 
-    A scan on 2001 points brackets every crossing and the maximum; Brent's method (on the
-    series) then places each crossing, and the maximum is refined where the derivative
-    series changes sign.
+    A scan on 513 points brackets every crossing and the maximum (two crossings closer than
+    1/512 of the width, a feature narrower than the collocation resolves at n ≤ 512, would be
+    missed); Brent's method on the series then places each crossing, and the maximum is
+    refined where the derivative series changes sign.
     """
 
-    SCAN = np.linspace(0.0, 1.0, 2001)
+    SCAN = np.linspace(0.0, 1.0, 513)
 
     def __init__(self, coef):
         self.coef = np.asarray(coef, dtype=float)
