@@ -134,10 +134,12 @@ def fit_kinetic(problem: KineticProblem, data: ProfileData, names, *, n_points: 
         raise InputError("problem", "a grainflow.steady.kinetic.KineticProblem", problem)
     if not isinstance(data, ProfileData):
         raise InputError("data", "a grainflow.fitting.ProfileData", data)
+    known = sweepable_parameters(problem)
     if isinstance(names, str):
         names = tuple(n.strip() for n in names.split(",") if n.strip())
+    if not isinstance(names, (tuple, list)) or not all(isinstance(n, str) for n in names):
+        raise InputError("names", "parameter paths (strings) of the problem, among " + ", ".join(known), names)
     names = tuple(names)
-    known = sweepable_parameters(problem)
     if not names:
         raise InputError("names", "at least one parameter path, among " + ", ".join(known), names)
     for n in names:
@@ -147,6 +149,9 @@ def fit_kinetic(problem: KineticProblem, data: ProfileData, names, *, n_points: 
             raise InputError(n, "a value in the start problem (it is an optional constant left out)", None)
     if len(set(names)) != len(names):
         raise InputError("names", "each path once", names)
+    if observables is not None and (isinstance(observables, str) or not isinstance(observables, (tuple, list))
+                                    or not all(isinstance(k, str) for k in observables)):
+        raise InputError("observables", "a list of observables among " + ", ".join(OBSERVABLES), observables)
     wanted = tuple(observables) if observables is not None else tuple(k for k in OBSERVABLES if k in data.values)
     for k in wanted:
         if k not in OBSERVABLES or k not in data.values:
