@@ -789,32 +789,6 @@ class _Scaled:
                       float(lin["shear_stress_dslip"]) * self.vel_unit / su)
         return base, jac
 
-    def wall_by_differences(self, wall, phi, theta, slip):
-        """:meth:`wall` by central differences of the law's values (a check of the analytic derivatives)."""
-        def f(ph, t, u):
-            th, us = t * self.theta_unit, u * self.vel_unit
-            if _is_no_slip(wall):
-                tau = 0.0
-            else:
-                tau = float(wall.shear_stress(ph, th, us, self.m, self.c)) / self.stress_unit
-            q = float(wall.energy_flux(ph, th, us, self.m, self.c)) / self.flux_unit
-            return np.array([tau, q])
-
-        base = f(phi, theta, slip)
-        jac = np.zeros((2, 3))
-        for k, (x, lo) in enumerate(((phi, 0.0), (theta, 0.0), (slip, 0.0))):
-            if k == 2 and _is_no_slip(wall):
-                continue
-            hstep = 1e-6 * max(abs(x), 1e-8)
-            if k == 0:  # stay inside (0, φ_max): a cold wall can be nearly packed
-                hstep = 1e-6 * min(x, self.c.phi_max - x)
-            args_p = [phi, theta, slip]
-            args_m = [phi, theta, slip]
-            args_p[k] = x + hstep
-            args_m[k] = max(x - hstep, lo) if k == 2 else x - hstep
-            jac[:, k] = (f(*args_p) - f(*args_m)) / (args_p[k] - args_m[k])
-        return base, jac
-
 
 def _slip_guess(sc: _Scaled, wall, phi, theta, stress) -> float:
     """u_s with τ_w(u_s) = ``stress`` for a law linear in u_s (0 at a no-slip wall), bounded to [1e-3, 1e3]."""
@@ -979,7 +953,41 @@ def _robust(problem, n, max_iterations, start, continuation, sources=None):
         if not continuation or start is not None:
             raise
         failure = first
-    # continuation in ln h from a narrow, well-mixed channel
+    per_step = min(max_iterations, 25)
+
+    def solve_at(p, begin, final):
+        # a narrow channel from the uniform start gets 40 iterations; a step from a close start
+        # converges in a few iterations or not at all
+        return _newton(p, n, tol, min(max_iterations, 40) if begin is None else per_step, begin)
+
+    # a budget, so that a problem the continuation cannot reach fails in seconds, not minutes: a
+    # step below 1 % of the width is not progress, and 60 steps reach any width a smooth path reaches
+    sol, _ = continue_in_width(problem, solve_at, failure, min_step=1e-2, max_steps=60,
+                               hint=f" (a band thinner than {n} points resolve, or no steady state there)")
+    return sol
+
+
+def continue_in_width(problem: KineticProblem, solve_at, failure: SolverError, *, min_step: float = 1e-3,
+                      max_steps: float = math.inf, hint: str = ""):
+    """Continuation in ln h from a narrow, well-mixed channel (h = 10 d) to the problem's width.
+
+    ``solve_at(p, start, final)`` solves the problem ``p`` from ``start`` (None: the uniform
+    start; ``final``: p is the requested width) or raises SolverError. The narrow start
+    halves its distance to one grain until it solves; each step in ln h grows by 1.5 after a
+    success and halves after a failure. Shared by :func:`solve_kinetic` and the ``solve_bvp``
+    reference, each with its own solves and budget.
+
+    Returns
+    -------
+    (solution, steps)
+        The solution at the requested width and the number of continuation steps taken.
+
+    Raises
+    ------
+    SolverError
+        ``failure`` (the direct solve's) with where the continuation stopped: no narrow start,
+        a failed step shorter than ``min_step`` in ln h, or ``max_steps`` steps.
+    """
     d = problem.material.diameter
     h_target = problem.channel_width
     h = min(h_target, 10.0 * d)
@@ -988,30 +996,28 @@ def _robust(problem, n, max_iterations, start, continuation, sources=None):
     sol = None
     while sol is None:
         try:
-            sol = _newton(dataclasses.replace(problem, channel_width=h), n, tol, min(max_iterations, 40), None)
+            sol = solve_at(dataclasses.replace(problem, channel_width=h), None, False)
         except SolverError:
             h = 0.5 * (h + d)  # narrower still
             if h < 1.5 * d:
                 raise SolverError(f"{failure}; continuation from a narrow channel found no start either") from None
-    # a budget, so that a problem the continuation cannot reach fails in seconds, not minutes: a
-    # step from a close start converges in a few iterations or not at all, a step below 1 % of the
-    # width is not progress, and 60 steps reach any width a smooth path reaches
     step = math.log(h_target / h) / 4
-    steps, per_step = 0, min(max_iterations, 25)
+    steps = 0
     while h < h_target:
         h_next = min(h_target, h * math.exp(step))
+        stalled = False
         try:
-            sol = _newton(dataclasses.replace(problem, channel_width=h_next), n, tol, per_step, sol)
+            sol = solve_at(dataclasses.replace(problem, channel_width=h_next), sol, h_next >= h_target)
             h = h_next
             step *= 1.5
         except SolverError:
             step *= 0.5
+            stalled = step < min_step
         steps += 1
-        if h < h_target and (step < 1e-2 or steps >= 60):
+        if h < h_target and (stalled or steps >= max_steps):
             raise SolverError(f"{failure}; continuation in the channel width stalled at h = {h / d:.4g} d "
-                              f"of {h_target / d:.4g} d (a band thinner than {n} points resolve, or no "
-                              "steady state there)") from None
-    return sol
+                              f"of {h_target / d:.4g} d{hint}") from None
+    return sol, steps
 
 
 def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, start, form: str = "log",

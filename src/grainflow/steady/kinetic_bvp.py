@@ -70,7 +70,7 @@ from ..closures.bundle import ZeroCoefficient
 from ..closures.frictional import NoFriction
 from ..errors import InputError, SolverError
 from ..validate import Interval, integer, real
-from .kinetic import KineticProblem, KineticSolution
+from .kinetic import KineticProblem, KineticSolution, continue_in_width
 
 __all__ = ["KineticBVPSolution", "solve_kinetic_bvp"]
 
@@ -677,35 +677,10 @@ def solve_kinetic_bvp(problem: KineticProblem, start=None, tol: float = 1e-10, m
         failure = first
     # continuation in ln h from a narrow, well-mixed channel, as solve_kinetic's; the intermediate
     # widths only need to be good starts, not accurate
-    d = problem.material.diameter
-    h_target = problem.channel_width
-    h = min(h_target, 10.0 * d)
-    if h >= h_target:
-        raise failure
     stage_tol = max(tol, 1e-4)
-    sol = None
-    while sol is None:
-        try:
-            sol = solve(dataclasses.replace(problem, channel_width=h), None, stage_tol)
-        except SolverError:
-            h = 0.5 * (h + d)
-            if h < 1.5 * d:
-                raise SolverError(f"{failure}; continuation from a narrow channel found no start either") from None
-    step = math.log(h_target / h) / 4
-    steps = 1
-    while h < h_target:
-        h_next = min(h_target, h * math.exp(step))
-        try:
-            sol = solve(dataclasses.replace(problem, channel_width=h_next), sol,
-                        tol if h_next >= h_target else stage_tol)
-            h = h_next
-            step *= 1.5
-        except SolverError:
-            step *= 0.5
-            if step < 1e-3:
-                raise SolverError(f"{failure}; continuation in the channel width stalled at h = {h / d:.4g} d "
-                                  f"of {h_target / d:.4g} d") from None
-        steps += 1
+    sol, steps = continue_in_width(problem, lambda p, begin, final: solve(p, begin, tol if final else stage_tol),
+                                   failure)
+    steps += 1  # the narrow start counts as a step here
     return dataclasses.replace(sol, continuation_steps=steps)
 
 
