@@ -365,78 +365,57 @@ class JohnsonJacksonWall(_WallLaw):
         return b, pre * (g0 + phi * dg0) * root, b_theta, theta
 
     def shear_stress(self, phi, theta, slip_velocity, material, closure):
-        """τ_w [Pa]."""
-        b, _, _, _ = self._base(phi, theta, material, closure)
-        sp, _ = self._specularity_and_slope(theta, slip_velocity)
-        return plain(b / 6.0 * sp * np.asarray(slip_velocity, dtype=float))
+        """τ_w = B φ′ u_s/6 [Pa]."""
+        return self.linearization(phi, theta, slip_velocity, material, closure)["shear_stress"]
 
     def shear_stress_dphi(self, phi, theta, slip_velocity, material, closure):
-        _, b_phi, _, _ = self._base(phi, theta, material, closure)
-        sp, _ = self._specularity_and_slope(theta, slip_velocity)
-        return plain(b_phi / 6.0 * sp * np.asarray(slip_velocity, dtype=float))
+        """∂τ_w/∂φ = B_φ φ′ u_s/6."""
+        return self.linearization(phi, theta, slip_velocity, material, closure)["shear_stress_dphi"]
 
     def shear_stress_dtheta(self, phi, theta, slip_velocity, material, closure):
-        b, _, b_theta, theta = self._base(phi, theta, material, closure)
-        sp, slope = self._specularity_and_slope(theta, slip_velocity)
-        u = np.asarray(slip_velocity, dtype=float)
-        # ∂r/∂Θ = −r/(2Θ): ∂φ′/∂Θ = −(r φ′_r)/(2Θ)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dsp = np.where(theta > 0, -slope / (2.0 * np.where(theta > 0, theta, 1.0)), 0.0)
-            return plain(np.where(u > 0, b_theta / 6.0 * sp * u + b / 6.0 * dsp * u, 0.0))
+        """∂τ_w/∂Θ = (B_Θ φ′ + B ∂φ′/∂Θ) u_s/6, with ∂φ′/∂Θ = −(r φ′_r)/(2Θ) (0 at u_s = 0)."""
+        return self.linearization(phi, theta, slip_velocity, material, closure)["shear_stress_dtheta"]
 
     def shear_stress_dslip(self, phi, theta, slip_velocity, material, closure):
         """∂τ_w/∂u_s = B(φ′ + r φ′_r)/6 (B φ′/6 for constant φ′)."""
-        b, _, _, _ = self._base(phi, theta, material, closure)
-        sp, slope = self._specularity_and_slope(theta, slip_velocity)
-        return plain(b / 6.0 * (sp + slope))
+        return self.linearization(phi, theta, slip_velocity, material, closure)["shear_stress_dslip"]
 
     def dshear_dslip(self, phi, theta, slip_velocity, material, closure):
         """Alias of :meth:`shear_stress_dslip` (kept for backward compatibility)."""
         return self.shear_stress_dslip(phi, theta, slip_velocity, material, closure)
 
     def energy_flux(self, phi, theta, slip_velocity, material, closure):
-        """q_w [W m⁻²]."""
-        b, _, _, theta = self._base(phi, theta, material, closure)
-        sp, _ = self._specularity_and_slope(theta, slip_velocity)
-        u = np.asarray(slip_velocity, dtype=float)
-        return plain(b / 6.0 * sp * u**2 - b / 4.0 * (1.0 - self.wall_restitution**2) * theta)
+        """q_w = B φ′ u_s²/6 − B(1 − e_w²)Θ/4 [W m⁻²]."""
+        return self.linearization(phi, theta, slip_velocity, material, closure)["energy_flux"]
 
     def energy_flux_dphi(self, phi, theta, slip_velocity, material, closure):
-        _, b_phi, _, theta = self._base(phi, theta, material, closure)
-        sp, _ = self._specularity_and_slope(theta, slip_velocity)
-        u = np.asarray(slip_velocity, dtype=float)
-        return plain(b_phi * (sp * u**2 / 6.0 - (1.0 - self.wall_restitution**2) * theta / 4.0))
+        """∂q_w/∂φ = B_φ (φ′ u_s²/6 − (1 − e_w²)Θ/4)."""
+        return self.linearization(phi, theta, slip_velocity, material, closure)["energy_flux_dphi"]
 
     def energy_flux_dtheta(self, phi, theta, slip_velocity, material, closure):
-        b, _, b_theta, theta = self._base(phi, theta, material, closure)
-        sp, slope = self._specularity_and_slope(theta, slip_velocity)
-        u = np.asarray(slip_velocity, dtype=float)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dsp = np.where(theta > 0, -slope / (2.0 * np.where(theta > 0, theta, 1.0)), 0.0)
-            work = np.where(u > 0, (b_theta * sp + b * dsp) * u**2 / 6.0, 0.0)
-        return plain(work - 1.5 * b * (1.0 - self.wall_restitution**2) / 4.0)
+        """∂q_w/∂Θ = (B_Θ φ′ + B ∂φ′/∂Θ) u_s²/6 − (3/2) B (1 − e_w²)/4 (B ∝ √Θ)."""
+        return self.linearization(phi, theta, slip_velocity, material, closure)["energy_flux_dtheta"]
 
     def energy_flux_dslip(self, phi, theta, slip_velocity, material, closure):
         """∂q_w/∂u_s = B u_s(2φ′ + r φ′_r)/6."""
-        b, _, _, _ = self._base(phi, theta, material, closure)
-        sp, slope = self._specularity_and_slope(theta, slip_velocity)
-        return plain(b / 6.0 * np.asarray(slip_velocity, dtype=float) * (2.0 * sp + slope))
+        return self.linearization(phi, theta, slip_velocity, material, closure)["energy_flux_dslip"]
 
     def linearization(self, phi, theta, slip_velocity, material, closure) -> dict:
-        """τ_w, q_w and their derivatives at once (the formulas of the methods above, B and φ′ evaluated once)."""
+        """τ_w, q_w and their derivatives at once, B and φ′ evaluated once (the methods above read it)."""
         b, b_phi, b_theta, theta = self._base(phi, theta, material, closure)
         sp, slope = self._specularity_and_slope(theta, slip_velocity)
         u = np.asarray(slip_velocity, dtype=float)
-        loss = (1.0 - self.wall_restitution**2) / 4.0
+        lost = 1.0 - self.wall_restitution**2
         with np.errstate(divide="ignore", invalid="ignore"):
+            # ∂r/∂Θ = −r/(2Θ): ∂φ′/∂Θ = −(r φ′_r)/(2Θ)
             dsp = np.where(theta > 0, -slope / (2.0 * np.where(theta > 0, theta, 1.0)), 0.0)
             tau_theta = np.where(u > 0, b_theta / 6.0 * sp * u + b / 6.0 * dsp * u, 0.0)
             work_theta = np.where(u > 0, (b_theta * sp + b * dsp) * u**2 / 6.0, 0.0)
         return {"shear_stress": plain(b / 6.0 * sp * u), "shear_stress_dphi": plain(b_phi / 6.0 * sp * u),
                 "shear_stress_dtheta": plain(tau_theta), "shear_stress_dslip": plain(b / 6.0 * (sp + slope)),
-                "energy_flux": plain(b / 6.0 * sp * u**2 - b * loss * theta),
-                "energy_flux_dphi": plain(b_phi * (sp * u**2 / 6.0 - loss * theta)),
-                "energy_flux_dtheta": plain(work_theta - 1.5 * b * loss),
+                "energy_flux": plain(b / 6.0 * sp * u**2 - b / 4.0 * lost * theta),
+                "energy_flux_dphi": plain(b_phi * (sp * u**2 / 6.0 - lost * theta / 4.0)),
+                "energy_flux_dtheta": plain(work_theta - 1.5 * b * lost / 4.0),
                 "energy_flux_dslip": plain(b / 6.0 * u * (2.0 * sp + slope))}
 
 
