@@ -71,6 +71,7 @@ from .sweep import (
     check_output_file,
     open_sweep,
     parse_values,
+    status_variable,
 )
 
 __all__ = ["KINETIC_STATUS", "KineticSweepSpec", "open_sweep", "problem_at", "run_kinetic_sweep", "sweepable_parameters"]
@@ -509,13 +510,8 @@ def assemble(spec: KineticSweepSpec, parts: Path):
     data = {}
     for j, (name, (desc, units)) in enumerate(KINETIC_SCALARS.items()):
         data[name] = (dims, values[:, j].reshape(shape), {"long_name": desc, "units": units})
-    names = sorted(KINETIC_STATUS)
-    data["status"] = (dims, status.reshape(shape), {
-        "long_name": "outcome of the point: 0 solved, else why it failed (see reasons and the variable reason)",
-        "flag_values": np.array(names, dtype=np.int8),
-        "flag_meanings": " ".join(KINETIC_STATUS[k][0] for k in names),
-        "reasons": "; ".join(f"{k}: {KINETIC_STATUS[k][1]}" for k in names),
-    })
+    data["status"] = status_variable(dims, status.reshape(shape), KINETIC_STATUS, "outcome of the point: 0 solved, "
+                                     "else why it failed (see reasons and the variable reason)")
     data["reason"] = (dims, reasons.reshape(shape), {"long_name": "one-line reason of the point's status"})
     data["chebyshev_intervals"] = (dims, intervals.reshape(shape), {
         "long_name": "Chebyshev intervals of the solution (n_points, or more after refinement; 0 if unsolved)",

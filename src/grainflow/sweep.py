@@ -498,6 +498,21 @@ def _run_dask(spec, spec_json, todo, parts, client, bar):
             fut.release()
 
 
+def status_variable(dims, status, table: dict, long_name: str) -> tuple:
+    """The NetCDF variable of the points' status codes, with CF flags: (dims, values, attributes).
+
+    ``table`` maps each code to (flag meaning, reason); the attributes list the codes
+    (``flag_values``), their meanings and every reason.
+    """
+    names = sorted(table)
+    return (dims, status, {
+        "long_name": long_name,
+        "flag_values": np.array(names, dtype=np.int8),
+        "flag_meanings": " ".join(table[k][0] for k in names),
+        "reasons": "; ".join(f"{k}: {table[k][1]}" for k in names),
+    })
+
+
 def assemble(spec: SweepSpec, parts: Path):
     """The Dataset of a sweep whose chunks are all in ``parts``."""
     import xarray as xr
@@ -513,13 +528,8 @@ def assemble(spec: SweepSpec, parts: Path):
     data = {}
     for j, (name, (desc, units)) in enumerate(SCALARS.items()):
         data[name] = (dims, values[:, j].reshape(shape), {"long_name": desc, "units": units})
-    names = sorted(STATUS)
-    data["status"] = (dims, status.reshape(shape), {
-        "long_name": "outcome of the point: 0 solved, else the reason it failed (see reasons)",
-        "flag_values": np.array(names, dtype=np.int8),
-        "flag_meanings": " ".join(STATUS[k][0] for k in names),
-        "reasons": "; ".join(f"{k}: {STATUS[k][1]}" for k in names),
-    })
+    data["status"] = status_variable(dims, status.reshape(shape), STATUS,
+                                     "outcome of the point: 0 solved, else the reason it failed (see reasons)")
     col = {k: j for j, k in enumerate(SCALARS)}
     ok = status == 0
     flags = {
