@@ -204,3 +204,15 @@ def test_the_two_solvers_share_the_names_of_their_results():
     linear = DensityLaw(3).cell_packing * (1.0 - 3.0 * sd)
     assert np.max(np.abs(general.evaluate(exact.y, "solid_fraction") - linear)) < 1e-9
     assert np.max(np.abs(exact.solid_fraction - linear)) < 7.0 * np.max(sd) ** 2
+
+
+def test_the_continuation_reaches_a_width_just_above_its_narrow_start():
+    """From 10 d to 10.2 d the first step is shorter than the budget's 1 % of the width; only a failed
+    step that short means the continuation stalled."""
+    from grainflow.steady.kinetic import _newton, continue_in_width
+
+    p = KineticProblem(closure("lun"), Material(2500.0, 1e-3, 0.9), 0.0102, 0.3, JohnsonJacksonWall(0.5, 0.9))
+    sol, steps = continue_in_width(p, lambda q, begin, final: _newton(q, 48, 1e-9, 40, begin), SolverError("direct"),
+                                   min_step=1e-2, max_steps=60)
+    assert sol.problem.channel_width == p.channel_width and steps >= 1
+    assert abs(sol.weight - 1.0) < 1e-8 and sol.residual < 1e-9  # the log form's stage, to its tolerance
