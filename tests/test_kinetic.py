@@ -15,7 +15,7 @@ from grainflow.closures import JohnsonJacksonWall, Material, closure
 from grainflow.errors import SolverError
 from grainflow.steady.kinetic import KineticProblem, haff_problem, solve_kinetic
 
-#: accuracy cases of docs/validation.md that a single Chebyshev domain resolves at n = 96
+#: the accuracy cases of docs/validation.md but thin_band (whose plug is beyond double precision)
 HAFF_CASES = {
     "elastic": dict(gamma=0.0, delta=0.01, free_space=0.1, wall_restitution=0.66),
     "fig2_dimple": dict(gamma=0.01, delta=0.01, free_space=0.1, wall_restitution=0.66),
@@ -23,6 +23,9 @@ HAFF_CASES = {
     "fig6_large": dict(gamma=0.1, delta=0.05, free_space=0.1, wall_restitution=0.62),
     "adiabatic_big": dict(gamma=0.5, delta=0.3, free_space=0.01, wall_restitution=1.0),
     "big_dead_wall": dict(gamma=0.05, delta=0.3, free_space=0.5, wall_restitution=0.0),
+    "elastic_small_dead_wall": dict(gamma=0.0, delta=0.001, free_space=0.01, wall_restitution=0.0),
+    # ΔH = 0.3: the gap at the walls (0.49 d) exceeds d/D, the label k = 4/3 keeps φ positive
+    "constants": dict(gamma=0.2, delta=0.02, free_space=0.3, wall_restitution=0.9, t=1.3, q=0.7, r=1.6, a=0.8),
 }
 GRAINS = Material(density=2500.0, diameter=1e-3, restitution=0.9)
 
@@ -43,6 +46,30 @@ def test_haff_closure_reproduces_the_eigen_solver(name):
     for mine, theirs in ((s.thermal_velocity, e["thermal_velocity"]), (s.flow_velocity, e["flow_velocity"])):
         assert np.max(np.abs(mine - theirs)) < 1e-9 * np.max(np.abs(theirs))
     assert abs(s.weight - 1) < 1e-12 and abs(budget(s)) < 1e-10
+
+
+def test_a_plug_beyond_double_precision_is_refused():
+    # thin_band: the eigen-solver's V falls to 1e-167 on the centreline, so Θ = V²/D and the free
+    # volume (∝ Θ at uniform pressure) fall below the smallest double; the general solver, which
+    # evaluates the closures at φ and Θ, must refuse rather than answer
+    with pytest.raises(SolverError, match="did not converge"):
+        solve_kinetic(haff_problem(gamma=1.0, delta=0.001, free_space=0.5, wall_restitution=0.5), n_points=64)
+
+
+def test_the_gap_label_does_not_change_haff_problem():
+    # at leading order φ only labels the gap: two labels k give the same pressure and profiles
+    import dataclasses
+
+    case = dict(gamma=0.1, delta=0.01, free_space=0.1, wall_restitution=0.25)
+    p = haff_problem(**case)
+    gap = dataclasses.replace(p.closure.radial, gap_scale=0.3)
+    q = dataclasses.replace(p, closure=dataclasses.replace(p.closure, radial=gap),
+                            mean_solid_fraction=gap.cell_packing * (1 - 0.3 * 0.1 / 3))
+    assert p.closure.radial.gap_scale == 3.0  # ΔH = 0.1: the label is the linear density law
+    a, b = solve_kinetic(p, n_points=64), solve_kinetic(q, n_points=64)
+    assert abs(a.pressure / b.pressure - 1) < 1e-12
+    assert np.max(np.abs(a.thermal_velocity - b.thermal_velocity)) < 1e-11 * np.max(a.thermal_velocity)
+    assert np.max(np.abs(a.flow_velocity - b.flow_velocity)) < 1e-11 * np.max(a.flow_velocity)
 
 
 def test_haff_closure_with_unequal_walls():

@@ -64,35 +64,44 @@ __all__ = ["KineticProblem", "KineticSolution", "LeadingOrderHaffGap", "haff_pro
 # ---------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class LeadingOrderHaffGap(HaffGap):
-    r"""Haff's gap law at leading order: s/d = (1 − φ/ν_cell)/D and φ g0 = ν_cell d/s.
+    r"""Haff's gap law at leading order: s/d = (1 − φ/ν_cell)/k and φ g0 = ν_cell d/s.
 
     The Haff closure's coefficients are ρ_p φ g0 × (Θ-power): with this "radial model" every
     prefactor ρ_p φ becomes ρ_p ν_cell, the density of Haff's leading order, and d/s comes from
-    the linearised density law ν = ν_cell(1 − D s/d). Used by :func:`haff_problem`.
+    the linearised density law ν = ν_cell(1 − k s/d), k = D (``gap_scale`` None). At leading
+    order the density is ν_cell everywhere and φ only labels the gap: any k > 0 gives the same
+    problem in s, and a smaller k keeps the label positive (k s/d < 1) where the gap at a wall
+    exceeds d/D. Used by :func:`haff_problem`.
     """
 
+    gap_scale: float | None = None
     name = "haff-gap-leading-order"
 
+    def __post_init__(self):
+        super().__post_init__()
+        k = self.dimension if self.gap_scale is None else self.gap_scale
+        object.__setattr__(self, "gap_scale", real("gap_scale", k, Interval(0.0, math.inf, True, True)))
+
     def gap_over_diameter(self, phi):
-        return (1.0 - np.asarray(phi, dtype=float) / self.cell_packing) / self.dimension
+        return (1.0 - np.asarray(phi, dtype=float) / self.cell_packing) / self.gap_scale
 
     def _g0(self, phi):
-        # φ g0 = ν_cell d/s = ν_cell D/(1 − φ/ν_cell) = D ν_cell²/(ν_cell − φ)
-        return self.dimension * self.cell_packing**2 / (phi * (self.cell_packing - phi))
+        # φ g0 = ν_cell d/s = ν_cell k/(1 − φ/ν_cell) = k ν_cell²/(ν_cell − φ)
+        return self.gap_scale * self.cell_packing**2 / (phi * (self.cell_packing - phi))
 
     def _dg0(self, phi):
         c = self.cell_packing
-        return self.dimension * c**2 * (2.0 * phi - c) / (phi * (c - phi)) ** 2
+        return self.gap_scale * c**2 * (2.0 * phi - c) / (phi * (c - phi)) ** 2
 
     def g0_from_free_volume(self, eps):
         """g0 at φ = ν_cell(1 − ε), from ε (exact where φ rounds to ν_cell)."""
         phi = self.cell_packing * (1.0 - np.asarray(eps))
-        return self.dimension * self.cell_packing / (phi * eps)
+        return self.gap_scale * self.cell_packing / (phi * eps)
 
     def dg0_dphi_from_free_volume(self, eps):
         c = self.cell_packing
         phi = c * (1.0 - np.asarray(eps))
-        return self.dimension * (2.0 * phi - c) / (phi * np.asarray(eps)) ** 2
+        return self.gap_scale * (2.0 * phi - c) / (phi * np.asarray(eps)) ** 2
 
 
 # ---------------------------------------------------------------------------------------------
@@ -231,8 +240,9 @@ def haff_problem(gamma, delta, free_space, wall_restitution, t=1.0, q=1.0, r=1.0
                  dimension=3, slip_length=0.0):
     r"""Haff's channel (γ, δ, ΔH, e_w, t, q, r, a) as a :class:`KineticProblem` at leading order.
 
-    γ = b(1 − e²) fixes e; d = 1 mm, ρ_p = 1000, h = d/δ; φ̄ = ν_cell(1 − DΔH/3) (grainflow's
-    convention for ΔH, docs/model.md "Grains in D dimensions"); the wall is Haff's [12] with
+    γ = b(1 − e²) fixes e; d = 1 mm, ρ_p = 1000, h = d/δ; the mean gap is ΔH/3 diameters
+    (grainflow's convention for ΔH, docs/model.md "Grains in D dimensions"), labelled by
+    φ̄ = ν_cell(1 − kΔH/3) with k = D, or 0.4/ΔH where DΔH > 0.4 (:class:`LeadingOrderHaffGap`); the wall is Haff's [12] with
     (e_w, a), or Hui's partial slip with ``slip_length`` grains.
     """
     from ..closures import haff as _h
@@ -240,14 +250,17 @@ def haff_problem(gamma, delta, free_space, wall_restitution, t=1.0, q=1.0, r=1.0
 
     e = math.sqrt(max(0.0, 1.0 - gamma / b))
     base = _haff(dimension=dimension, t=t, q=q, r=r, b=b)
-    gap = LeadingOrderHaffGap(dimension)
+    # the label φ = ν_cell(1 − k s/d) of the gap: k = D, or smaller where the mean gap ΔH/3 is
+    # large (the gap at a hot wall is several times the mean: k keeps the mean of k s/d below 0.14, so
+    # that the label stays positive; the problem in s is the same for every k)
+    gap = LeadingOrderHaffGap(dimension, gap_scale=float(dimension) if dimension * free_space <= 0.4 else 0.4 / free_space)
     closure = Closure(gap, _h.HaffPressure(t, dimension), _h.HaffViscosity(q, dimension),
                       _h.HaffConductivity(r, dimension), _h.HaffDissipation(b, dimension), base.frictional,
                       dimension, "haff")
     material = Material(density=1000.0, diameter=1e-3, restitution=e)
     wall = (HuiPartialSlip(wall_restitution=wall_restitution, a=a, slip_length_grains=slip_length)
             if slip_length > 0 else HaffNoSlip(wall_restitution=wall_restitution, a=a))
-    phi_bar = gap.cell_packing * (1.0 - dimension * free_space / 3.0)
+    phi_bar = gap.cell_packing * (1.0 - gap.gap_scale * free_space / 3.0)
     return KineticProblem(closure, material, 1e-3 / delta, phi_bar, wall, None, 9.81, True)
 
 
