@@ -83,8 +83,9 @@ def test_cli_equals_the_api(name, api, capsys):
     for key in KINETIC_SCALARS:
         assert _same(d[key], ref.scalars[key]), key
     assert d["warnings"] == list(ref.warnings)
-    assert d["y"] == pytest.approx(list(ref.y), rel=1e-12, abs=0)
-    assert d["flow_velocity"] == pytest.approx(list(ref.flow_velocity), rel=1e-12, abs=1e-15)
+    keep = ref.mesh.distinct()  # (a breakpoint of the mesh once)
+    assert d["y"] == pytest.approx(list(ref.y[keep]), rel=1e-12, abs=0)
+    assert d["flow_velocity"] == pytest.approx(list(ref.flow_velocity[keep]), rel=1e-12, abs=1e-15)
 
 
 def test_summary_and_csv_are_the_solutions(api, capsys, tmp_path):

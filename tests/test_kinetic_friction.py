@@ -20,7 +20,7 @@ from grainflow.closures import (
     closure,
 )
 from grainflow.errors import SolverError
-from grainflow.steady.kinetic import KineticProblem, _grid, solve_kinetic
+from grainflow.steady.kinetic import KineticProblem, solve_kinetic
 
 GLASS = Material(density=2500.0, diameter=1e-3, restitution=0.9)
 WALL = JohnsonJacksonWall(specularity=0.5, wall_restitution=0.9)
@@ -34,22 +34,22 @@ def si_fields(s):
     """Profiles in SI: φ, Θ [m²/s²], τ [Pa], γ̇ [1/s] (from the Chebyshev interpolant of u)."""
     p = s.problem
     g, h = p.gravity, p.channel_width
-    n = s.y.size - 1
-    _, dmat, _, _ = _grid(n)
+    dmat = s.mesh.dmat  # (one-sided at the breakpoints of the mesh)
     theta = s.granular_temperature * g * h
     tau = s.shear_stress * p.bulk_density * g * h
     rate = (dmat @ s.flow_velocity) * math.sqrt(g * h) / h
     return s.solid_fraction, theta, tau, rate
 
 
+# 384 intervals shared by the pieces between the kinks (about 40 each): the budget closes to 1e-12
 @pytest.fixture(scope="module")
 def linear():
-    return solve_kinetic(dense(JohnsonJacksonFriction(), 0.5))
+    return solve_kinetic(dense(JohnsonJacksonFriction(), 0.5), n_points=384)
 
 
 @pytest.fixture(scope="module")
 def coulomb():
-    return solve_kinetic(dense(JohnsonJacksonFriction(viscosity_form="coulomb"), 0.5))
+    return solve_kinetic(dense(JohnsonJacksonFriction(viscosity_form="coulomb"), 0.5), n_points=384)
 
 
 @pytest.mark.parametrize("which", ["linear", "coulomb"])
@@ -62,8 +62,8 @@ def test_normal_stress_is_uniform_and_the_walls_carry_the_weight(which, request)
     assert np.max(np.abs(total / scale - s.pressure)) < 1e-9 * s.pressure
     assert np.max(p.closure.frictional_pressure(phi)) > 0.05 * s.pressure * scale  # the friction is engaged
     assert abs(s.weight - 1.0) < 1e-12
-    assert abs(np.mean(s.problem.mean_solid_fraction) - _grid(s.y.size - 1)[3] @ phi) < 1e-12
-    assert s.budget_error < 1e-6
+    assert abs(np.mean(s.problem.mean_solid_fraction) - s.mesh.w @ phi) < 1e-12
+    assert s.budget_error < 1e-10
 
 
 def test_linear_friction_shear_rate_is_stress_over_total_viscosity(linear):
@@ -73,12 +73,12 @@ def test_linear_friction_shear_rate_is_stress_over_total_viscosity(linear):
     mu = p.closure.viscosity(phi, theta, GLASS)
     fr = p.closure.frictional
     mu_f = fr.openfoam_time_scale * fr.sin_friction * fr.pressure(phi)
-    inner = slice(2, -2)
-    assert np.allclose(rate[inner], (tau / (mu + mu_f))[inner], rtol=1e-4, atol=1e-6 * np.max(np.abs(rate)))
+    # (γ̇ from the piecewise interpolant of u: the breakpoints on the onsets of p_f keep it spectral)
+    assert np.allclose(rate, tau / (mu + mu_f), rtol=1e-8, atol=1e-10 * np.max(np.abs(rate)))
     # the frictional work: ∫ μ_f γ̇² dy in ρ_b (gh)^(3/2)
-    w = _grid(s.y.size - 1)[3]
+    w = s.mesh.w
     work = w @ (mu_f * (tau / (mu + mu_f)) ** 2) * p.channel_width
-    assert s.frictional_work == pytest.approx(work / (p.bulk_density * (p.gravity * p.channel_width) ** 1.5), rel=1e-6)
+    assert s.frictional_work == pytest.approx(work / (p.bulk_density * (p.gravity * p.channel_width) ** 1.5), rel=1e-10)
     assert s.yielded_fraction == 1.0
 
 
@@ -91,11 +91,10 @@ def test_coulomb_friction_shears_only_above_the_yield_stress(coulomb):
     still = np.abs(tau) < 0.98 * yield_stress
     moving = np.abs(tau) > 1.02 * yield_stress
     assert still.any() and moving.any()
-    # velocity flat in the plug (its derivative from the interpolant rings at the kink: compare
-    # with the sheared part)
+    # velocity flat in the plug (the yield surfaces are breakpoints: no ringing of the interpolant)
     u = s.flow_velocity
     plug = u[still]
-    assert np.ptp(plug) < 1e-3 * np.ptp(u)
+    assert np.ptp(plug) < 1e-9 * np.ptp(u)
     assert np.all(np.abs(rate[moving]) > 0)
     # the width where |τ| > Y, from a piecewise-linear reading of the points (not the solver's
     # interpolant), agrees with the reported fraction
@@ -141,8 +140,27 @@ def test_carnahan_starling_beyond_random_close_packing_is_flagged():
     assert any("random close packing" in w for w in s.warnings)
 
 
-def test_an_unresolved_dense_solution_is_refused_without_refinement():
-    with pytest.raises(SolverError, match="not resolved with n_points = 32"):
-        solve_kinetic(dense(JohnsonJacksonFriction(), 0.5), n_points=32, refine=False)
-    s = solve_kinetic(dense(JohnsonJacksonFriction(), 0.5), n_points=32)
-    assert s.y.size - 1 > 32 and s.budget_error < 1e-6
+def test_an_unresolved_solution_is_refused_without_refinement():
+    # Lun at φ̄ = 0.3 (h = 20 d): 24 intervals do not close the budget to 1e-6, 48 do
+    p = KineticProblem(closure("lun"), GLASS, 0.02, 0.3, WALL)
+    with pytest.raises(SolverError, match="not resolved with n_points = 24"):
+        solve_kinetic(p, n_points=24, refine=False)
+    s = solve_kinetic(p, n_points=24)
+    assert s.y.size - 1 > 24 and s.budget_error < 1e-6
+
+
+def test_breakpoints_sit_on_the_kinks():
+    # the onset φ = φ_min of the frictional pressure (and, with a Coulomb yield, |τ| = p_f sin ϕ)
+    # is a breakpoint of the mesh: there the profiles have a kink that one domain resolves only
+    # algebraically
+    for frictional in (JohnsonJacksonFriction(), JohnsonJacksonFriction(viscosity_form="coulomb")):
+        s = solve_kinetic(dense(frictional, 0.5))
+        b = np.asarray(s.breakpoints)
+        onset = s.evaluate(b, "solid_fraction") - frictional.phi_min
+        assert np.sum(np.abs(onset) < 1e-11) == 2  # both onsets, to round-off
+        if frictional.viscosity_form == "coulomb":
+            p = s.problem
+            unit = p.bulk_density * p.gravity * p.channel_width
+            excess = (np.abs(s.evaluate(b, "shear_stress"))
+                      - frictional.sin_friction * p.closure.frictional_pressure(s.evaluate(b, "solid_fraction")) / unit)
+            assert np.sum(np.abs(excess) < 1e-11) == 2  # both yield surfaces

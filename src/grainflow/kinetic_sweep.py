@@ -399,7 +399,7 @@ def compute_chunk(spec: KineticSweepSpec, k: int, on_point=None):
             reasons.append(reason)
             if sol is not None:
                 values[i] = [sol.scalars[name] for name in KINETIC_SCALARS]
-                intervals[i] = sol.y.size - 1
+                intervals[i] = sol.intervals * (len(sol.breakpoints) - 1)
                 warm[i] = warmed
                 if code == 0:
                     solved_at.append(idx[i])

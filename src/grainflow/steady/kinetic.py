@@ -361,6 +361,113 @@ def _to_chebyshev(n: int):
     return out
 
 
+class _Mesh:
+    """Chebyshev collocation on pieces [b_k, b_k+1] of [0, 1], n intervals each (a spectral element mesh).
+
+    The points of the pieces are concatenated, so a breakpoint appears twice (the last point of
+    one piece and the first of the next): the solver joins the pieces there by continuity of
+    Θ and of the heat flux. ``dmat`` and ``d2mat`` are block diagonal (one-sided at the
+    breakpoints), ``imat`` integrates from Y = 0 across the pieces, ``w`` are the quadrature
+    weights. A profile with a kink (the onset of the frictional pressure, a yield surface) is
+    resolved spectrally when a breakpoint sits on the kink; one piece is the plain Chebyshev
+    mesh of :func:`_grid`.
+    """
+
+    def __init__(self, breakpoints, n: int):
+        b = tuple(float(v) for v in breakpoints)
+        self.breakpoints, self.n = b, n
+        y0, d0, i0, w0 = _grid(n)
+        d20 = _second_derivative(n)
+        k, m = len(b) - 1, n + 1
+        self.pieces = k
+        size = k * m
+        y = np.empty(size)
+        dmat = np.zeros((size, size))
+        d2mat = np.zeros((size, size))
+        imat = np.zeros((size, size))
+        w = np.empty(size)
+        for j, (lo, hi) in enumerate(itertools.pairwise(b)):
+            length = hi - lo
+            sl = slice(j * m, (j + 1) * m)
+            y[sl] = lo + length * y0
+            dmat[sl, sl] = d0 / length
+            d2mat[sl, sl] = d20 / length**2
+            imat[sl, sl] = length * i0
+            w[sl] = length * w0
+            imat[(j + 1) * m:, sl] = length * w0  # the whole piece, for the points beyond it
+        y[0], y[-1] = 0.0, 1.0
+        self.y, self.dmat, self.d2mat, self.imat, self.w = y, dmat, d2mat, imat, w
+        #: index of the last point of each piece but the last (its twin, the next piece's first, is + 1)
+        self.joints = np.array([(j + 1) * m - 1 for j in range(k - 1)], dtype=int)
+        for a in (y, dmat, d2mat, imat, w, self.joints):
+            a.flags.writeable = False
+
+    def coefficients(self, values):
+        """Chebyshev coefficients of ``values`` on each piece, shape (pieces, n + 1)."""
+        return (_to_chebyshev(self.n) @ np.asarray(values, dtype=float).reshape(self.pieces, self.n + 1).T).T
+
+    def evaluate(self, values, y):
+        """The piecewise interpolant of ``values`` at the points ``y`` in [0, 1]."""
+        y = np.asarray(y, dtype=float)
+        coef = self.coefficients(values)
+        b = np.asarray(self.breakpoints)
+        piece = np.clip(np.searchsorted(b, y, side="right") - 1, 0, self.pieces - 1)
+        out = np.empty(y.shape)
+        for j in range(self.pieces):
+            at = piece == j
+            if np.any(at):
+                out[at] = _cheb.chebval(2.0 * (y[at] - b[j]) / (b[j + 1] - b[j]) - 1.0, coef[j])
+        return out
+
+    def distinct(self):
+        """A mask of the points without the second copy of each breakpoint."""
+        keep = np.ones(self.y.size, dtype=bool)
+        keep[self.joints + 1] = False
+        return keep
+
+
+@lru_cache(maxsize=64)
+def _mesh(breakpoints: tuple, n: int) -> _Mesh:
+    return _Mesh(breakpoints, n)
+
+
+class _PiecewiseProfile:
+    """A profile on the pieces of a :class:`_Mesh`: crossings of a level and the maximum, to round-off."""
+
+    def __init__(self, mesh: _Mesh, values):
+        b = mesh.breakpoints
+        self.parts = [(lo, hi, _ChebyshevProfile(c)) for (lo, hi), c in zip(itertools.pairwise(b),
+                                                                               mesh.coefficients(values))]
+
+    def __call__(self, y):
+        for lo, hi, part in self.parts:
+            if y <= hi:
+                return part((y - lo) / (hi - lo))
+        lo, hi, part = self.parts[-1]
+        return part((y - lo) / (hi - lo))
+
+    def crossings(self, level) -> list:
+        out = []
+        for lo, hi, part in self.parts:
+            for t in part.crossings(level):
+                y = lo + (hi - lo) * t
+                if not out or y - out[-1] > 1e-13:  # a crossing on a breakpoint is seen by both pieces
+                    out.append(y)
+        return out
+
+    def maximum(self) -> float:
+        return max(part.maximum() for _, _, part in self.parts)
+
+    def width_below(self, level) -> float:
+        """The measure of {y in [0, 1] : profile(y) < level}, from the crossings."""
+        edges = [0.0, *self.crossings(level), 1.0]
+        total = 0.0
+        for a, b in itertools.pairwise(edges):
+            if b > a and self(0.5 * (a + b)) < level:
+                total += b - a
+        return total
+
+
 # ---------------------------------------------------------------------------------------------
 # Result
 # ---------------------------------------------------------------------------------------------
@@ -457,16 +564,28 @@ class KineticSolution:
     frictional_work: float = 0.0
     #: fraction of the width where the grains shear (|τ| above the frictional yield stress)
     yielded_fraction: float = 1.0
+    #: the pieces of the mesh, 0 = b_0 < b_1 < … = 1 (the profiles' kinks; (0, 1) without any)
+    breakpoints: tuple = (0.0, 1.0)
+
+    @property
+    def intervals(self) -> int:
+        """Chebyshev intervals n of each piece of the mesh."""
+        return self.y.size // (len(self.breakpoints) - 1) - 1
+
+    @property
+    def mesh(self) -> _Mesh:
+        """The collocation mesh of the profiles (points, differentiation, integration, weights)."""
+        return _mesh(tuple(self.breakpoints), self.intervals)
 
     @property
     def thermal_velocity(self) -> np.ndarray:
         return np.sqrt(self.problem.closure.dimension * self.granular_temperature)
 
-    def _profile(self, name) -> _ChebyshevProfile:
-        """The Chebyshev interpolant of a profile, for roots and extrema to round-off."""
+    def _profile(self, name) -> _PiecewiseProfile:
+        """The (piecewise) Chebyshev interpolant of a profile, for roots and extrema to round-off."""
         cache = self.__dict__.setdefault("_profiles", {})
         if name not in cache:
-            cache[name] = _ChebyshevProfile(_to_chebyshev(self.y.size - 1) @ getattr(self, name))
+            cache[name] = _PiecewiseProfile(self.mesh, getattr(self, name))
         return cache[name]
 
     @property
@@ -480,7 +599,7 @@ class KineticSolution:
 
     @property
     def mean_flow_velocity(self) -> float:
-        _, _, _, w = _grid(self.y.size - 1)
+        w = self.mesh.w
         return float(w @ self.flow_velocity)
 
     @property
@@ -513,7 +632,7 @@ class KineticSolution:
     def discharge_si(self) -> float:
         """Mass flux per unit channel depth, ρ_p ∫ φ u dy [kg s⁻¹ m⁻¹] (disks: ρ_p per area, so kg s⁻¹)."""
         p = self.problem
-        _, _, _, w = _grid(self.y.size - 1)
+        w = self.mesh.w
         u = self.flow_velocity * math.sqrt(p.gravity * p.channel_width)
         return float(p.material.density * p.channel_width * (w @ (self.solid_fraction * u)))
 
@@ -566,7 +685,7 @@ class KineticSolution:
         """Every scalar of :data:`KINETIC_SCALARS` by name."""
         p = self.problem
         vel = math.sqrt(p.gravity * p.channel_width)
-        _, _, _, w = _grid(self.y.size - 1)
+        w = self.mesh.w
         v = self.thermal_velocity
         mid = lambda name: float(self.evaluate(0.5, name))
         band = self.shear_band_thickness
@@ -618,8 +737,10 @@ class KineticSolution:
         out = {"parameters": self.problem.to_dict(), "method": "kinetic"}
         out.update({k: (float(v) if math.isfinite(v) else None) for k, v in self.scalars.items()})
         out["warnings"] = list(self.warnings)
+        out["breakpoints"] = [float(b) for b in self.breakpoints]
+        keep = self.mesh.distinct()  # a breakpoint once
         for name in KINETIC_PROFILES:
-            out[name] = [float(v) for v in getattr(self, name)]
+            out[name] = [float(v) for v in getattr(self, name)[keep]]
         return out
 
     def to_json(self, **kw) -> str:
@@ -639,7 +760,8 @@ class KineticSolution:
             fh.writelines(f"# {k} = {v!r}\n" for k, v in self.scalars.items())
             w = csv.writer(fh)
             w.writerow(list(KINETIC_PROFILES))
-            for row in zip(*(getattr(self, n) for n in KINETIC_PROFILES)):
+            keep = self.mesh.distinct()  # a breakpoint once
+            for row in zip(*(getattr(self, n)[keep] for n in KINETIC_PROFILES)):
                 w.writerow([repr(float(v)) for v in row])
 
     def summary(self) -> str:
@@ -660,10 +782,8 @@ class KineticSolution:
         return "\n".join(lines)
 
     def evaluate(self, y, name):
-        """A profile at other points (the Chebyshev interpolant)."""
-        n = self.y.size - 1
-        x = 2.0 * np.asarray(y, dtype=float) - 1.0
-        return _cheb.chebval(x, _to_chebyshev(n) @ getattr(self, name))
+        """A profile at other points (the Chebyshev interpolant on each piece of the mesh)."""
+        return self.mesh.evaluate(getattr(self, name), y)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -900,16 +1020,32 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
         raise InputError("sources", "a function of the points y returning a dict of source terms", sources)
     if not isinstance(refine, (bool, np.bool_)):
         raise InputError("refine", "true or false", refine)
-    if start is not None and start.y.size - 1 > n and refine and sources is None:
-        n = start.y.size - 1  # the start needed more points (a refined neighbour): so will this problem
+    # profiles with kinks (the onset of the frictional pressure, a yield surface) are solved on a
+    # mesh with a breakpoint on each kink (spectral convergence; one Chebyshev domain converges
+    # algebraically there); a start's breakpoints are the first guess of this problem's
+    kinked = sources is None and _friction_kind(problem.closure.frictional)[0] != "none"
+    breaks = (0.0, 1.0)
+    if start is not None:
+        if kinked and len(start.breakpoints) > 2:
+            breaks = tuple(start.breakpoints)
+        start_n = start.intervals * (len(start.breakpoints) - 1)
+        if start_n > n and refine and sources is None:
+            n = start_n  # the start needed more points (a refined neighbour): so will this problem
+
+    level = 0  # refinements so far: each doubles the intervals of every piece
+
+    def mesh():
+        return _mesh(breaks, max(16 << level, _piece_intervals(n, len(breaks) - 1)))
+
     sol, polished = None, False
-    if start is not None and start.y.size - 1 == n:
+    if start is not None and start.y.size == mesh().y.size and tuple(start.breakpoints) == breaks:
         # a start on the same points is close: the linear form alone converges from it (half the work)
         try:
-            sol, polished = _newton(problem, n, tol, min(max_iterations, 20), start, "linear", sources), True
+            sol, polished = _newton(problem, mesh(), tol, min(max_iterations, 20), start, "linear", sources), True
         except SolverError:
             pass
     if sol is None:
+        breaks = (0.0, 1.0)
         try:
             sol = _robust(problem, n, max_iterations, start, continuation and sources is None, sources)
         except SolverError as exc:
@@ -919,36 +1055,105 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
                                   "effective conductivity κ − μ_φ (∂p/∂Θ)/(∂p/∂φ) vanishes in a dense core "
                                   "(dufour_form='log-derivative' keeps it positive)") from None
             raise
-    iterations = 0
+    iterations, moves = 0, 0
     while True:
         # polish in the linear form (the polynomial through Θ: spectral accuracy where the log form's
         # ln Θ converges slowly); keep the log form's answer where the polish cannot improve it
         if not polished:
             try:
                 # from the log form's answer the linear form converges in a few iterations or not at all
-                refined = _newton(problem, n, tol, min(max_iterations, 20), sol, "linear", sources)
+                refined = _newton(problem, sol.mesh, tol, min(max_iterations, 20), sol, "linear", sources)
                 sol = dataclasses.replace(refined, iterations=sol.iterations + refined.iterations)
             except SolverError:
                 pass  # the log form's answer, if it passes the check below
         polished = False
         iterations += sol.iterations
+        if kinked and moves < 8:
+            # move the breakpoints onto the kinks of this solution: each move places them to the
+            # accuracy of the last solution, which a breakpoint off a kink by δ spoils only by O(δ²)
+            found = _kinks(problem, sol)
+            if len(found) != len(breaks) or max(abs(u - v) for u, v in zip(found, breaks)) > 1e-12:
+                moves += 1
+                previous, breaks, before = breaks, found, sol
+                try:
+                    sol, polished = _newton(problem, mesh(), tol, min(max_iterations, 20), sol, "linear"), True
+                except SolverError:
+                    try:
+                        sol = _newton(problem, mesh(), 1e-9, min(max_iterations, 30), sol, "log")
+                    except SolverError:
+                        sol = None
+                # keep the better of the two meshes (a yield stress as stiff as Schaeffer's, 1e24 Pa, has a
+                # round-off floor on small pieces above what one fine domain reaches)
+                if sol is not None and sol.budget_error <= max(before.budget_error, 1e-13):
+                    continue
+                sol, breaks, moves = before, previous, 8
         # verified: the discrete energy budget closes only where the profiles are resolved
         if sources is not None or sol.budget_error < BUDGET_TOLERANCE:
             return dataclasses.replace(sol, iterations=iterations)
-        if not refine or n >= 1024:
+        if not refine or sol.y.size > 1024:
             more = "use more points" if not refine else "1024 points do not resolve them"
             raise SolverError(f"the profiles are not resolved with n_points = {n}: the energy budget closes only to "
                               f"{sol.budget_error:.1e} of the energy input (allowed {BUDGET_TOLERANCE:g}); {more}")
-        n = min(2 * n, 1024)  # the coarse solution is a close start on the finer points
-        sol = _refined(problem, n, max_iterations, sol, continuation and sources is None, sources)
+        n, level = min(2 * n, 1024), level + 1  # the coarse solution is a close start on the finer points
+        moves = 0
+        sol = _refined(problem, mesh(), max_iterations, sol, continuation and sources is None, sources)
+        breaks = tuple(sol.breakpoints)
 
 
-def _refined(problem, n, max_iterations, coarse, continuation, sources=None):
-    """The solution on n intervals from a coarser one: the log form from it, else from the uniform start."""
+def _piece_intervals(n: int, pieces: int) -> int:
+    """Chebyshev intervals of each piece when n are shared by ``pieces`` (at least 16 each)."""
+    return max(16, -(-n // pieces))
+
+
+def _kinks(problem: KineticProblem, sol: KineticSolution) -> tuple:
+    """Breakpoints (0, …, 1) on the kinks of a frictional solution: where φ crosses the onset φ_min
+    of the frictional pressure and, with a Coulomb yield stress Y = p_f sin ϕ, where |τ| crosses Y.
+
+    Kinks closer than 1e-9 to a wall or to each other are merged (a piece needs some width).
+    """
+    frictional = problem.closure.frictional
+    kind, sin_friction, _ = _friction_kind(frictional)
+    found = list(sol._profile("solid_fraction").crossings(frictional.phi_min))
+    if kind == "coulomb":
+        mesh = sol.mesh
+        unit = problem.bulk_density * problem.gravity * problem.channel_width
+        yield_stress = sin_friction * np.asarray(problem.closure.frictional_pressure(sol.solid_fraction)) / unit
+        for sign in (1.0, -1.0):
+            found += _PiecewiseProfile(mesh, sign * sol.shear_stress - yield_stress).crossings(0.0)
+    kinks = [0.0]
+    for y in sorted(found):
+        if 1e-9 < y < 1.0 - 1e-9 and y - kinks[-1] > 1e-9:
+            kinks.append(float(y))
+    if 1.0 - kinks[-1] <= 1e-9 and len(kinks) > 1:
+        kinks.pop()
+    kinks.append(1.0)
+    # on the frictional side of the onset the solution is analytic but nearly singular at the
+    # kink: pieces graded towards it (1, 5 and 20 % of the distance to the next breakpoint, as
+    # hp-elements towards a corner) restore fast convergence (measured at φ̄ = 0.55: 1e-9 in P
+    # with 16 intervals a piece, against 5e-3 on one piece between the onsets)
+    onsets = sol._profile("solid_fraction").crossings(frictional.phi_min)
+    out = set(kinks)
+    profile = sol._profile("solid_fraction")
+    for j in range(1, len(kinks) - 1):
+        b = kinks[j]
+        if min((abs(b - o) for o in onsets), default=1.0) > 1e-9:
+            continue  # a yield surface
+        for side, neighbour in ((1.0, kinks[j + 1]), (-1.0, kinks[j - 1])):
+            span = abs(neighbour - b)
+            if profile(b + side * 1e-3 * span) > frictional.phi_min:
+                # the distance to the neighbour, or to the middle of two onsets facing each other
+                reach = 0.5 * span if min((abs(neighbour - o) for o in onsets), default=1.0) <= 1e-9 else span
+                out.update(b + side * g * reach for g in (0.02, 0.1, 0.4))
+    return tuple(sorted(out))
+
+
+def _refined(problem, mesh, max_iterations, coarse, continuation, sources=None):
+    """The solution on a finer mesh from a coarser one: the log form from it, else from the uniform
+    start on one Chebyshev domain of as many intervals."""
     try:
-        return _newton(problem, n, 1e-9, min(max_iterations, 30), coarse, "log", sources)
+        return _newton(problem, mesh, 1e-9, min(max_iterations, 30), coarse, "log", sources)
     except SolverError:
-        return _robust(problem, n, max_iterations, None, continuation, sources)
+        return _robust(problem, mesh.n * mesh.pieces, max_iterations, None, continuation, sources)
 
 
 def _robust(problem, n, max_iterations, start, continuation, sources=None):
@@ -1035,10 +1240,12 @@ def continue_in_width(problem: KineticProblem, solve_at, failure: SolverError, *
 
 def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, start, form: str = "log",
             sources=None):
-    """One damped Newton solve of the collocated system (see :func:`solve_kinetic`)."""
-    y, dmat, imat, w = _grid(n)
+    """One damped Newton solve of the collocated system on ``n`` Chebyshev intervals or a :class:`_Mesh`
+    (see :func:`solve_kinetic`)."""
+    mesh = n if isinstance(n, _Mesh) else _mesh((0.0, 1.0), n)
+    y, dmat, imat, w, d2mat = mesh.y, mesh.dmat, mesh.imat, mesh.w, mesh.d2mat
+    joints = mesh.joints
     src = _sources_at(sources, y)
-    d2mat = _second_derivative(n)
     sc = _Scaled(problem)
     wall0, wall1 = problem.walls
     slip0, slip1 = not _is_no_slip(wall0), not _is_no_slip(wall1)
@@ -1046,7 +1253,7 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
     lo = problem.leading_order
     phi_max = problem.closure.phi_max
     phibar = problem.mean_solid_fraction
-    m = n + 1
+    m = y.size
 
     if start is not None:
         # interpolate ln ε and ln Θ̂ (smooth where φ and Θ span decades)
@@ -1173,6 +1380,14 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
         tw0, tw1 = tw0 + src["wall_stress"], tw1 + src["wall_stress_right"]
         res[m] = flux[0] + qw0
         res[2 * m - 1] = flux[-1] - qw1
+        # the pieces of the mesh join at their breakpoints: Θ (row of the left copy) and the heat
+        # flux (row of the right copy) are continuous
+        if joints.size:
+            res[m + joints] = z[joints] - z[joints + 1]
+            scale[m + joints] = 1.0
+            res[m + joints + 1] = flux[joints] - flux[joints + 1]
+            scale[m + joints + 1] = (np.abs(flux[joints]) + np.abs(flux[joints + 1])
+                                     + kap[joints] * theta[joints])
         # against the conducted flux on the scale of the channel, κΘ/h (an adiabatic wall's row is a
         # single term that must vanish)
         scale[m] = abs(flux[0]) + abs(qw0) + kap[0] * theta[0]
@@ -1241,6 +1456,12 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
         jac[m + 1:2 * m - 1, :m] = e_phi[1:-1]
         jac[m + 1:2 * m - 1, m:2 * m] = e_z[1:-1]
         jac[m + 1:2 * m - 1, idx_t] = e_t[1:-1]
+        for i in joints:
+            jac[m + i] = 0.0
+            jac[m + i, m + i], jac[m + i, m + i + 1] = 1.0, -1.0
+            jac[m + i + 1] = 0.0
+            jac[m + i + 1, :m] = f_phi[i] - f_phi[i + 1]
+            jac[m + i + 1, m:2 * m] = f_z[i] - f_z[i + 1]
         for row, point, sign, jw, iu in ((m, 0, 1.0, jw0, idx_u0), (2 * m - 1, m - 1, -1.0, jw1, idx_u1)):
             jac[row, :m] = f_phi[point]
             jac[row, m:2 * m] = f_z[point]
@@ -1282,6 +1503,8 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
         # the linear form starts close to its answer: a residual that has not halved in four iterations
         # is at the floor of an unresolved discretisation, not on its way down
         if form == "linear" and it >= 4 and norm > 0.5 * history[-5]:
+            if norm < 100.0 * tol:  # at the round-off floor of a fine mesh, near tol: converged
+                break
             raise SolverError(f"the linear form stagnated at a scaled residual {norm:.2e} after {it} iterations")
         if it >= max_iterations:
             raise SolverError(f"the kinetic solver did not converge in {max_iterations} Newton iterations "
@@ -1349,7 +1572,7 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
         shear_heating=heat, collisional_dissipation=diss, wall_slip_work=float(slip_work),
         wall_loss=float(wall_loss), residual=norm, iterations=it, log_free_volume=x[:m].copy(),
         log_granular_temperature=x[m:2 * m].copy(), frictional_work=frictional_work,
-        yielded_fraction=_yielded_fraction(sc, y, co, tau))
+        yielded_fraction=_yielded_fraction(sc, mesh, co, tau), breakpoints=mesh.breakpoints)
 
 
 _SOURCE_NAMES = ("normal_stress", "shear_stress", "energy")
@@ -1379,7 +1602,7 @@ def _sources_at(sources, y) -> dict:
     return out
 
 
-def _yielded_fraction(sc, y, co, tau) -> float:
+def _yielded_fraction(sc, mesh, co, tau) -> float:
     """Fraction of the width where |τ| exceeds the yield stress, on a fine grid (1 without a yield stress).
 
     τ and the yield stress p_f sin ϕ are smooth (γ̇ has a kink at the yield surface), so their
@@ -1387,9 +1610,8 @@ def _yielded_fraction(sc, y, co, tau) -> float:
     """
     if sc.friction != "coulomb":
         return 1.0
-    to_coef = _to_chebyshev(y.size - 1)
     # |τ| − Y changes sign where τ − Y or τ + Y does (Y ≥ 0): the yielded width is where both
     # τ − Y > 0 or τ + Y < 0
-    above = _ChebyshevProfile(to_coef @ (tau - co["yield"]))
-    below = _ChebyshevProfile(to_coef @ (-tau - co["yield"]))
+    above = _PiecewiseProfile(mesh, tau - co["yield"])
+    below = _PiecewiseProfile(mesh, -tau - co["yield"])
     return float((1.0 - above.width_below(0.0)) + (1.0 - below.width_below(0.0)))
