@@ -62,8 +62,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.fft
-from numpy.polynomial import chebyshev as _cheb
 from scipy.integrate import solve_bvp
 
 from ..closures.bundle import ZeroCoefficient
@@ -540,20 +538,6 @@ def _cold_start(ch: _Channel, x):
     return s, math.log(pressure)
 
 
-def _chebyshev_coefficients(values):
-    """Chebyshev coefficients of the interpolant through values at the points −cos(πj/n), j = 0…n.
-
-    A type-I DCT, exact interpolation in O(n log n): ``chebfit`` would solve the same problem by
-    an SVD least-squares fit, whose cost (and, with threaded BLAS on a busy machine, its time)
-    is far larger.
-    """
-    n = values.size - 1
-    coef = scipy.fft.dct(np.asarray(values, dtype=float)[::-1], type=1) / n
-    coef[0] *= 0.5
-    coef[-1] *= 0.5
-    return coef
-
-
 def _warm_start(ch: _Channel, start: KineticSolution, x):
     """The states of a solve_kinetic solution at x, converted to this problem's units.
 
@@ -562,20 +546,19 @@ def _warm_start(ch: _Channel, start: KineticSolution, x):
     F = K z' from this closure at the start's (φ, Θ).
     """
     mine, theirs = ch.units, _units(start.problem)
-    xx = 2.0 * x - 1.0
-    if np.allclose(start.y, _mesh(start.y.size), rtol=0.0, atol=1e-13):
-        fit = _chebyshev_coefficients  # the Chebyshev points: the interpolant by a DCT
-    else:  # another grid: least squares through its points
-        def fit(values):
-            return _cheb.chebfit(2.0 * start.y - 1.0, values, start.y.size - 1)
     stress = theirs["stress"] / mine["stress"]
     velocity = theirs["velocity"] / mine["velocity"]
-    z_coef = fit(np.log(start.granular_temperature))
-    phi_coef = fit(start.solid_fraction)
-    u_coef = fit(start.flow_velocity * velocity)
-    z = _cheb.chebval(xx, z_coef) + math.log(theirs["theta"] / mine["theta"])
-    dz = 2.0 * _cheb.chebval(xx, _cheb.chebder(z_coef))  # dz/dY (the profile keeps its shape in Y)
-    phi = np.clip(_cheb.chebval(xx, phi_coef), 1e-12 * ch.phi_max, ch.phi_max * (1.0 - 1e-12))
+    # the start's own interpolant: Chebyshev on each piece of its mesh (its profiles may have
+    # kinks at the breakpoints), its integrals by the mesh's cumulative quadrature
+    mesh = start.mesh
+
+    def at(values):
+        return mesh.evaluate(values, x)
+
+    ln_theta = np.log(start.granular_temperature)
+    z = at(ln_theta) + math.log(theirs["theta"] / mine["theta"])
+    dz = at(mesh.dmat @ ln_theta)  # dz/dY (the profile keeps its shape in Y)
+    phi = np.clip(at(start.solid_fraction), 1e-12 * ch.phi_max, ch.phi_max * (1.0 - 1e-12))
     theta = np.exp(z)
     co = ch.coefficients(phi, theta)
     big_k = co["conductivity"] * theta
@@ -584,11 +567,10 @@ def _warm_start(ch: _Channel, start: KineticSolution, x):
     s = np.zeros((N_STATES, x.size))
     s[Z] = z
     s[FLUX] = big_k * dz
-    s[TAU] = _cheb.chebval(xx, fit(start.shear_stress * stress))
-    s[U] = _cheb.chebval(xx, u_coef)
-    # ∫₀^Y = ½ ∫_{-1}^{x}
-    s[MASS] = 0.5 * _cheb.chebval(xx, _cheb.chebint(phi_coef, lbnd=-1))
-    s[DISCHARGE] = 0.5 * _cheb.chebval(xx, _cheb.chebint(u_coef, lbnd=-1))
+    s[TAU] = at(start.shear_stress * stress)
+    s[U] = at(start.flow_velocity * velocity)
+    s[MASS] = at(mesh.imat @ start.solid_fraction)
+    s[DISCHARGE] = at(mesh.imat @ (start.flow_velocity * velocity))
     return s, math.log(start.pressure * stress)
 
 
