@@ -958,6 +958,9 @@ def _initial_guess(problem: KineticProblem, sc: _Scaled, y, imat, w):
 #: random close packing of monodisperse disks and spheres (above it a frictionless model is not physical)
 RANDOM_CLOSE_PACKING = {2: 0.84, 3: 0.64}
 
+#: breakpoints are moved onto the kinks until they move less than this (units of h)
+MOVE_TOLERANCE = 1e-12
+
 #: largest relative energy-budget residual of an accepted solution (resolved profiles close it to 1e-13;
 #: 24 points on a 20-grain channel to 1e-7)
 BUDGET_TOLERANCE = 1e-6
@@ -1072,7 +1075,7 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
             # move the breakpoints onto the kinks of this solution: each move places them to the
             # accuracy of the last solution, which a breakpoint off a kink by δ spoils only by O(δ²)
             found = _kinks(problem, sol)
-            if len(found) != len(breaks) or max(abs(u - v) for u, v in zip(found, breaks)) > 1e-12:
+            if len(found) != len(breaks) or max(abs(u - v) for u, v in zip(found, breaks)) > MOVE_TOLERANCE:
                 moves += 1
                 previous, breaks, before = breaks, found, sol
                 try:
@@ -1113,7 +1116,10 @@ def _kinks(problem: KineticProblem, sol: KineticSolution) -> tuple:
     """
     frictional = problem.closure.frictional
     kind, sin_friction, _ = _friction_kind(frictional)
-    found = list(sol._profile("solid_fraction").crossings(frictional.phi_min))
+    levels = [frictional.phi_min]
+    if hasattr(frictional, "delta_min"):  # Johnson–Jackson's cap of 1/(φ_max − φ) at 1/δ_min: a kink in p_f'
+        levels.append(frictional.phi_max - frictional.delta_min)
+    found = [y for level in levels for y in sol._profile("solid_fraction").crossings(level)]
     if kind == "coulomb":
         mesh = sol.mesh
         unit = problem.bulk_density * problem.gravity * problem.channel_width
@@ -1131,18 +1137,24 @@ def _kinks(problem: KineticProblem, sol: KineticSolution) -> tuple:
     # kink: pieces graded towards it (1, 5 and 20 % of the distance to the next breakpoint, as
     # hp-elements towards a corner) restore fast convergence (measured at φ̄ = 0.55: 1e-9 in P
     # with 16 intervals a piece, against 5e-3 on one piece between the onsets)
-    onsets = sol._profile("solid_fraction").crossings(frictional.phi_min)
-    out = set(kinks)
     profile = sol._profile("solid_fraction")
+    onsets = profile.crossings(frictional.phi_min)
+    caps = profile.crossings(levels[1]) if len(levels) > 1 else []
+
+    def near(y, points):
+        return min((abs(y - o) for o in points), default=1.0) <= 1e-9
+
+    out = set(kinks)
     for j in range(1, len(kinks) - 1):
         b = kinks[j]
-        if min((abs(b - o) for o in onsets), default=1.0) > 1e-9:
+        if not (near(b, onsets) or near(b, caps)):
             continue  # a yield surface
         for side, neighbour in ((1.0, kinks[j + 1]), (-1.0, kinks[j - 1])):
             span = abs(neighbour - b)
-            if profile(b + side * 1e-3 * span) > frictional.phi_min:
-                # the distance to the neighbour, or to the middle of two onsets facing each other
-                reach = 0.5 * span if min((abs(neighbour - o) for o in onsets), default=1.0) <= 1e-9 else span
+            # towards the frictional side of an onset, and on both sides of the cap
+            if near(b, caps) or profile(b + side * 1e-3 * span) > frictional.phi_min:
+                # the distance to the neighbour, or to the middle of two kinks facing each other
+                reach = 0.5 * span if near(neighbour, onsets) or near(neighbour, caps) else span
                 out.update(b + side * g * reach for g in (0.02, 0.1, 0.4))
     return tuple(sorted(out))
 

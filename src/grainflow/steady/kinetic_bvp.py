@@ -672,7 +672,8 @@ def _solve_once(problem, start, tol, max_nodes, nodes, bc_tol) -> KineticBVPSolu
     if nodes is not None:
         x = _mesh(nodes)
     elif start is not None:
-        x = start.y.copy()
+        # the start's points (a breakpoint of a solve_kinetic mesh once: solve_bvp's mesh increases)
+        x = start.y[start.mesh.distinct()] if hasattr(start, "mesh") else start.y.copy()
     else:
         x = _mesh(33)
     try:
