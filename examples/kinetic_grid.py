@@ -15,6 +15,7 @@ import math
 
 import grainflow.steady.kinetic as K
 from grainflow.closures import JohnsonJacksonFriction, JohnsonJacksonWall, LunSavage, Material, closure
+from grainflow.closures.frictional import NoFriction
 
 GLASS = Material(density=2500.0, diameter=1e-3, restitution=0.9)
 CASES = {
@@ -35,7 +36,10 @@ REFERENCE = 192
 
 
 def unverified(problem, n, start):
-    """The collocated solution at exactly n intervals, without the budget check or refinement."""
+    """The collocated solution at exactly n intervals, without the budget check or refinement
+    (a frictional closure: n intervals shared by the pieces between its kinks, as the solver does)."""
+    if not isinstance(problem.closure.frictional, NoFriction):
+        return K.solve_kinetic(problem, n_points=n, refine=False)
     s = K._newton(problem, n, 1e-9, 100, start, "log")
     return K._newton(problem, n, 1e-10, 100, s, "linear")
 
