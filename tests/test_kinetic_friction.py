@@ -164,3 +164,18 @@ def test_breakpoints_sit_on_the_kinks():
             excess = (np.abs(s.evaluate(b, "shear_stress"))
                       - frictional.sin_friction * p.closure.frictional_pressure(s.evaluate(b, "solid_fraction")) / unit)
             assert np.sum(np.abs(excess) < 1e-11) == 2  # both yield surfaces
+
+
+def test_the_eliminated_newton_step_is_the_full_one(linear):
+    # the Schur complement of the pressure rows (diagonal in ln ε) gives the step of the full system
+    from grainflow.steady import kinetic as K
+
+    m = linear.y.size
+    rng = np.random.default_rng(3)
+    size = 2 * m + 4
+    jac = rng.normal(size=(size, size))
+    jac[:m, :m] = np.diag(rng.uniform(1.0, 2.0, m))
+    jac[:m, m:2 * m] = np.diag(rng.normal(size=m))
+    jac[:m, 2 * m + 1:] = 0.0  # the pressure rows: ln ε and ln Θ at their point, and P
+    rhs = rng.normal(size=size)
+    assert np.allclose(K._eliminate_and_solve(jac, rhs, m), np.linalg.solve(jac, rhs), rtol=1e-9, atol=1e-9)

@@ -402,6 +402,18 @@ class _Mesh:
         for a in (y, dmat, d2mat, imat, w, self.joints):
             a.flags.writeable = False
 
+    def d_times(self, matrix):
+        """``dmat @ matrix`` for a block-diagonal ``matrix`` (one block per piece), block by block:
+        K (n + 1)³ operations instead of (K (n + 1))³."""
+        if self.pieces == 1:
+            return self.dmat @ matrix
+        out = np.zeros_like(matrix)
+        m = self.n + 1
+        for j in range(self.pieces):
+            sl = slice(j * m, (j + 1) * m)
+            out[sl, sl] = self.dmat[sl, sl] @ matrix[sl, sl]
+        return out
+
     def coefficients(self, values):
         """Chebyshev coefficients of ``values`` on each piece, shape (pieces, n + 1)."""
         return (_to_chebyshev(self.n) @ np.asarray(values, dtype=float).reshape(self.pieces, self.n + 1).T).T
@@ -1038,7 +1050,7 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
     level = 0  # refinements so far: each doubles the intervals of every piece
 
     def mesh():
-        return _mesh(breaks, max(16 << level, _piece_intervals(n, len(breaks) - 1)))
+        return _mesh(breaks, max(MIN_PIECE_INTERVALS << level, _piece_intervals(n, len(breaks) - 1)))
 
     sol, polished = None, False
     if start is not None and start.y.size == mesh().y.size and tuple(start.breakpoints) == breaks:
@@ -1050,7 +1062,10 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
     if sol is None:
         breaks = (0.0, 1.0)
         try:
-            sol = _robust(problem, n, max_iterations, start, continuation and sources is None, sources)
+            # a frictional problem's first solve only places the kinks: on one domain of at least 64
+            # intervals (fewer put them far off, and every move of a breakpoint costs a solve)
+            sol = _robust(problem, max(n, 64) if kinked else n, max_iterations, start,
+                          continuation and sources is None, sources)
         except SolverError as exc:
             if getattr(problem.closure.dufour_model, "dufour_form", None) == "mfix":
                 # measured: the effective conductivity falls to 0.2 κ at φ = 0.73 (φ̄ = 0.5, h = 16 d)
@@ -1058,7 +1073,7 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
                                   "effective conductivity κ − μ_φ (∂p/∂Θ)/(∂p/∂φ) vanishes in a dense core "
                                   "(dufour_form='log-derivative' keeps it positive)") from None
             raise
-    iterations, moves = 0, 0
+    iterations, moves, stale = 0, 0, 0
     while True:
         # polish in the linear form (the polynomial through Θ: spectral accuracy where the log form's
         # ln Θ converges slowly); keep the log form's answer where the polish cannot improve it
@@ -1085,9 +1100,14 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
                         sol = _newton(problem, mesh(), 1e-9, min(max_iterations, 30), sol, "log")
                     except SolverError:
                         sol = None
-                # keep the better of the two meshes (a yield stress as stiff as Schaeffer's, 1e24 Pa, has a
-                # round-off floor on small pieces above what one fine domain reaches)
-                if sol is not None and sol.budget_error <= max(before.budget_error, 1e-13):
+                # keep the new mesh unless it is worse by more than noise (a yield stress as stiff as
+                # Schaeffer's, 1e24 Pa, has a round-off floor on small pieces above what one fine domain reaches)
+                if sol is not None and sol.budget_error <= 10.0 * max(before.budget_error, 1e-13):
+                    # a kink whose place the profile fixes poorly (the cap, where φ is nearly flat)
+                    # keeps moving without gain: two moves that do not halve the budget end it
+                    stale = stale + 1 if sol.budget_error > 0.5 * before.budget_error else 0
+                    if stale >= 2:
+                        moves = 8
                     continue
                 sol, breaks, moves = before, previous, 8
         # verified: the discrete energy budget closes only where the profiles are resolved
@@ -1098,14 +1118,21 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
             raise SolverError(f"the profiles are not resolved with n_points = {n}: the energy budget closes only to "
                               f"{sol.budget_error:.1e} of the energy input (allowed {BUDGET_TOLERANCE:g}); {more}")
         n, level = min(2 * n, 1024), level + 1  # the coarse solution is a close start on the finer points
-        moves = 0
+        moves = stale = 0
         sol = _refined(problem, mesh(), max_iterations, sol, continuation and sources is None, sources)
         breaks = tuple(sol.breakpoints)
 
 
+#: the pieces graded towards a kink of the frictional pressure: breakpoints at these fractions of
+#: the distance to the next breakpoint
+GRADING = (0.02, 0.1, 0.4)
+#: the fewest Chebyshev intervals of a piece
+MIN_PIECE_INTERVALS = 16
+
+
 def _piece_intervals(n: int, pieces: int) -> int:
-    """Chebyshev intervals of each piece when n are shared by ``pieces`` (at least 16 each)."""
-    return max(16, -(-n // pieces))
+    """Chebyshev intervals of each piece when n are shared by ``pieces`` (at least MIN_PIECE_INTERVALS each)."""
+    return max(MIN_PIECE_INTERVALS, -(-n // pieces))
 
 
 def _kinks(problem: KineticProblem, sol: KineticSolution) -> tuple:
@@ -1155,7 +1182,7 @@ def _kinks(problem: KineticProblem, sol: KineticSolution) -> tuple:
             if near(b, caps) or profile(b + side * 1e-3 * span) > frictional.phi_min:
                 # the distance to the neighbour, or to the middle of two kinks facing each other
                 reach = 0.5 * span if near(neighbour, onsets) or near(neighbour, caps) else span
-                out.update(b + side * g * reach for g in (0.02, 0.1, 0.4))
+                out.update(b + side * g * reach for g in GRADING)
     return tuple(sorted(out))
 
 
@@ -1444,8 +1471,8 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
             e_t = heat_tau / kth
             if sc.has_dufour:
                 t_d = d_dufour / kth
-                e_phi += (dmat @ g_phi) / kth[:, None] - np.diag(t_d * lk_phi)
-                e_z += (dmat @ g_z) / kth[:, None] - np.diag(t_d * (lk_z + 1.0))
+                e_phi += mesh.d_times(g_phi) / kth[:, None] - np.diag(t_d * lk_phi)
+                e_z += mesh.d_times(g_z) / kth[:, None] - np.diag(t_d * (lk_z + 1.0))
             if src["forced"]:
                 t_s = src["energy"] / kth
                 e_phi -= np.diag(t_s * lk_phi)
@@ -1461,8 +1488,8 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
             f_phi = np.diag(dth * co["conductivity_phi"])
             if sc.has_dufour:
                 f_z, f_phi = f_z + g_z, f_phi + g_phi
-            e_z = dmat @ f_z + np.diag(heat_z - co["dissipation_theta"] * theta)
-            e_phi = dmat @ f_phi + np.diag(heat_phi - co["dissipation_phi"])
+            e_z = mesh.d_times(f_z) + np.diag(heat_z - co["dissipation_theta"] * theta)
+            e_phi = mesh.d_times(f_phi) + np.diag(heat_phi - co["dissipation_phi"])
             e_phi += heat_tau[:, None] * dtau_dphi
             e_t = heat_tau
         jac[m + 1:2 * m - 1, :m] = e_phi[1:-1]
@@ -1528,7 +1555,7 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
                 raise SolverError("the kinetic solver left the closure's range at an accepted step")
         res, scale, jac, _ = out
         try:
-            step = np.linalg.solve(jac, -res)
+            step = _eliminate_and_solve(jac, -res, m)
         except np.linalg.LinAlgError:
             raise SolverError(f"singular Jacobian after {it} Newton iterations (residual {norm:.2e}): "
                               "the wall laws or the closure leave the state undetermined") from None
@@ -1585,6 +1612,29 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
         wall_loss=float(wall_loss), residual=norm, iterations=it, log_free_volume=x[:m].copy(),
         log_granular_temperature=x[m:2 * m].copy(), frictional_work=frictional_work,
         yielded_fraction=_yielded_fraction(sc, mesh, co, tau), breakpoints=mesh.breakpoints)
+
+
+def _eliminate_and_solve(jac, rhs, m):
+    """Solve ``jac @ x = rhs`` with the first m unknowns (ln ε) eliminated by the first m rows.
+
+    The pressure rows p + p_f = P involve ln ε only at their own point (a diagonal block A), so
+    the Schur complement E − C A⁻¹ B of the other rows is formed in O(size²) and only it is
+    factored: a system half the size, an eighth of the work (what dominates on a mesh of many
+    pieces). A zero on the diagonal (∂p/∂φ = 0) falls back to the full system.
+    """
+    diag = np.diagonal(jac[:m, :m]).copy()
+    if not np.all(np.isfinite(diag)) or np.any(diag == 0.0):
+        return np.linalg.solve(jac, rhs)
+    # B = [diagonal in ln Θ | the P column (and zeros)]: A⁻¹B by its diagonal and its last columns
+    b_z = np.diagonal(jac[:m, m:2 * m]) / diag
+    b_rest = jac[:m, 2 * m:] / diag[:, None]
+    r1 = rhs[:m] / diag
+    c = jac[m:, :m]
+    schur = jac[m:, m:].copy()
+    schur[:, :m] -= c * b_z[None, :]
+    schur[:, m:] -= c @ b_rest
+    x2 = np.linalg.solve(schur, rhs[m:] - c @ r1)
+    return np.concatenate((r1 - b_z * x2[:m] - b_rest @ x2[m:], x2))
 
 
 _SOURCE_NAMES = ("normal_stress", "shear_stress", "energy")
