@@ -52,7 +52,7 @@ def test_a_plug_beyond_double_precision_is_refused():
     # thin_band: the eigen-solver's V falls to 1e-167 on the centreline, so Θ = V²/D and the free
     # volume (∝ Θ at uniform pressure) fall below the smallest double; the general solver, which
     # evaluates the closures at φ and Θ, must refuse rather than answer
-    with pytest.raises(SolverError, match="did not converge"):
+    with pytest.raises(SolverError, match="continuation in the channel width stalled"):
         solve_kinetic(haff_problem(gamma=1.0, delta=0.001, free_space=0.5, wall_restitution=0.5), n_points=64)
 
 

@@ -90,6 +90,10 @@ def to_float(name: str, value, allowed: str) -> float:
 
 def real(name: str, value, interval: Interval) -> float:
     """A real number in ``interval`` (InputError naming ``name`` and the interval otherwise)."""
+    if type(value) in (float, int, np.float64):  # the common case, without building the message
+        v = float(value)
+        if v in interval and not math.isnan(v) and (not math.isinf(v) or (v > 0 and interval.admits_infinity)):
+            return v
     allowed = f"a real number in {interval}"
     v = to_float(name, value, allowed)
     if math.isnan(v) or (math.isinf(v) and not (v > 0 and interval.admits_infinity)):
@@ -139,6 +143,11 @@ def suggest(name: str, candidates) -> str:
 
 def real_array(name: str, value, interval: Interval) -> np.ndarray:
     """An array of real numbers, each in ``interval`` (any shape; booleans and strings refused)."""
+    if isinstance(value, np.ndarray) and value.dtype == np.float64:  # the common case, without the message
+        lo_ok = value > interval.lo if interval.lo_open else value >= interval.lo
+        hi_ok = value < interval.hi if interval.hi_open else value <= interval.hi
+        if np.all(lo_ok & hi_ok) and np.all(np.isfinite(value)):
+            return value.astype(float)
     allowed = f"real numbers in {interval}"
     if isinstance(value, (str, bytes)):
         raise InputError(name, allowed, value)

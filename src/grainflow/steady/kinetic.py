@@ -1202,10 +1202,13 @@ def _robust(problem, n, max_iterations, start, continuation, sources=None):
         # from the uniform start Newton either converges in a few tens of iterations or not at
         # all: do not spend the whole allowance before continuing from a narrow channel
         # (in a wide channel the uniform start is far from the answer and the continuation from 10 d
-        # costs about as much as 20 iterations: give the direct attempt 12)
+        # costs about as much as 20 iterations: give the direct attempt 12, and give up after 4 if
+        # the residual is still above 0.1 — measured over Lun, Gidaspow and Garzó–Dufty, h = 15–80 d,
+        # φ̄ = 0.05–0.5: every direct solve that converged within 12 was below 0.1 after 4)
         wide = problem.channel_width > 12.0 * problem.material.diameter
         direct = max_iterations if start is not None or not continuation else min(max_iterations, 12 if wide else 30)
-        return _newton(problem, n, tol, direct, start, "log", sources)
+        give_up = (4, 0.1) if wide and start is None and continuation else None
+        return _newton(problem, n, tol, direct, start, "log", sources, give_up)
     except SolverError as first:
         if not continuation or start is not None:
             raise
@@ -1278,7 +1281,7 @@ def continue_in_width(problem: KineticProblem, solve_at, failure: SolverError, *
 
 
 def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, start, form: str = "log",
-            sources=None):
+            sources=None, give_up=None):
     """One damped Newton solve of the collocated system on ``n`` Chebyshev intervals or a :class:`_Mesh`
     (see :func:`solve_kinetic`)."""
     mesh = n if isinstance(n, _Mesh) else _mesh((0.0, 1.0), n)
@@ -1545,6 +1548,9 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
             if norm < 100.0 * tol:  # at the round-off floor of a fine mesh, near tol: converged
                 break
             raise SolverError(f"the linear form stagnated at a scaled residual {norm:.2e} after {it} iterations")
+        if give_up is not None and it == give_up[0] and norm > give_up[1]:
+            raise SolverError(f"the kinetic solver's residual is still {norm:.2e} after {it} Newton iterations "
+                              "from the uniform start")
         if it >= max_iterations:
             raise SolverError(f"the kinetic solver did not converge in {max_iterations} Newton iterations "
                               f"(largest scaled residual {norm:.2e}); try more n_points or a start")
@@ -1586,6 +1592,10 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
             if lam < 1e-12:
                 raise SolverError(f"the kinetic solver's line search failed after {it} Newton iterations "
                                   f"(largest scaled residual {norm:.2e})")
+            if give_up is not None and it <= give_up[0] and lam < 1.0 / 64:
+                # a direct attempt whose first steps need deep backtracking is far from the answer
+                raise SolverError(f"the kinetic solver's line search backtracked below 1/64 in Newton iteration "
+                                  f"{it} from the uniform start (largest scaled residual {norm:.2e})")
         x, out = trial, new
         norm = float(np.max(np.abs(out[0] / out[1])))
         history.append(norm)
