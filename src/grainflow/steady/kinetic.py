@@ -361,6 +361,33 @@ def _to_chebyshev(n: int):
     return out
 
 
+#: the stretching a of the exponential map of a piece towards a kink (measured: a = 3 on the frictional
+#: side of the onset of Johnson–Jackson's pressure gives 1e-9 in P with 32 intervals on 5 pieces, where
+#: unmapped pieces give 3e-6)
+STRETCH = 3.0
+
+
+def _stretch(kind, s):
+    """The map g(s) of [0, 1] onto itself and g'(s): identity (None), or exponential clustering
+    of the points towards s = 0 ("left") or s = 1 ("right") with the stretching :data:`STRETCH`."""
+    a = STRETCH
+    if kind is None:
+        return s, np.ones_like(s)
+    if kind == "left":
+        return np.expm1(a * s) / math.expm1(a), a * np.exp(a * s) / math.expm1(a)
+    return 1.0 - np.expm1(a * (1.0 - s)) / math.expm1(a), a * np.exp(a * (1.0 - s)) / math.expm1(a)
+
+
+def _unstretch(kind, g):
+    """The inverse of :func:`_stretch`: s with g(s) = g."""
+    a = STRETCH
+    if kind is None:
+        return g
+    if kind == "left":
+        return np.log1p(g * math.expm1(a)) / a
+    return 1.0 - np.log1p((1.0 - g) * math.expm1(a)) / a
+
+
 class _Mesh:
     """Chebyshev collocation on pieces [b_k, b_k+1] of [0, 1], n intervals each (a spectral element mesh).
 
@@ -369,16 +396,19 @@ class _Mesh:
     Θ and of the heat flux. ``dmat`` and ``d2mat`` are block diagonal (one-sided at the
     breakpoints), ``imat`` integrates from Y = 0 across the pieces, ``w`` are the quadrature
     weights. A profile with a kink (the onset of the frictional pressure, a yield surface) is
-    resolved spectrally when a breakpoint sits on the kink; one piece is the plain Chebyshev
-    mesh of :func:`_grid`.
+    resolved spectrally when a breakpoint sits on the kink; a piece whose profiles are nearly
+    singular at one end is mapped, y = b_k + (b_k+1 − b_k) g(s) with the Chebyshev points in s
+    (``maps``: None, "left" or "right" per piece, :func:`_stretch`). One piece is the plain
+    Chebyshev mesh of :func:`_grid`.
     """
 
-    def __init__(self, breakpoints, n: int):
+    def __init__(self, breakpoints, n: int, maps=None):
         b = tuple(float(v) for v in breakpoints)
-        self.breakpoints, self.n = b, n
+        k, m = len(b) - 1, n + 1
+        maps = (None,) * k if maps is None else tuple(maps)
+        self.breakpoints, self.n, self.maps = b, n, maps
         y0, d0, i0, w0 = _grid(n)
         d20 = _second_derivative(n)
-        k, m = len(b) - 1, n + 1
         self.pieces = k
         size = k * m
         y = np.empty(size)
@@ -389,18 +419,24 @@ class _Mesh:
         for j, (lo, hi) in enumerate(itertools.pairwise(b)):
             length = hi - lo
             sl = slice(j * m, (j + 1) * m)
-            y[sl] = lo + length * y0
-            dmat[sl, sl] = d0 / length
-            d2mat[sl, sl] = d20 / length**2
-            imat[sl, sl] = length * i0
-            w[sl] = length * w0
-            imat[(j + 1) * m:, sl] = length * w0  # the whole piece, for the points beyond it
+            g, dg = _stretch(maps[j], y0)
+            y[sl] = lo + length * g
+            scale = length * dg  # dy/ds
+            if maps[j] is None:
+                dmat[sl, sl] = d0 / length
+                d2mat[sl, sl] = d20 / length**2
+            else:
+                dmat[sl, sl] = d0 / scale[:, None]
+                d2mat[sl, sl] = dmat[sl, sl] @ dmat[sl, sl]
+            imat[sl, sl] = i0 * scale[None, :]
+            w[sl] = w0 * scale
+            imat[(j + 1) * m:, sl] = w0 * scale  # the whole piece, for the points beyond it
         y[0], y[-1] = 0.0, 1.0
         self.y, self.dmat, self.d2mat, self.imat, self.w = y, dmat, d2mat, imat, w
         #: index of the last point of each piece but the last (its twin, the next piece's first, is + 1)
         self.joints = np.array([(j + 1) * m - 1 for j in range(k - 1)], dtype=int)
-        for a in (y, dmat, d2mat, imat, w, self.joints):
-            a.flags.writeable = False
+        for arr in (y, dmat, d2mat, imat, w, self.joints):
+            arr.flags.writeable = False
 
     def d_times(self, matrix):
         """``dmat @ matrix`` for a block-diagonal ``matrix`` (one block per piece), block by block:
@@ -415,8 +451,13 @@ class _Mesh:
         return out
 
     def coefficients(self, values):
-        """Chebyshev coefficients of ``values`` on each piece, shape (pieces, n + 1)."""
+        """Chebyshev coefficients (in each piece's s) of ``values`` on each piece, shape (pieces, n + 1)."""
         return (_to_chebyshev(self.n) @ np.asarray(values, dtype=float).reshape(self.pieces, self.n + 1).T).T
+
+    def local(self, j, y):
+        """The Chebyshev variable x = 2s − 1 of piece j at the points y of that piece."""
+        lo, hi = self.breakpoints[j], self.breakpoints[j + 1]
+        return 2.0 * _unstretch(self.maps[j], (np.asarray(y, dtype=float) - lo) / (hi - lo)) - 1.0
 
     def evaluate(self, values, y):
         """The piecewise interpolant of ``values`` at the points ``y`` in [0, 1]."""
@@ -428,7 +469,7 @@ class _Mesh:
         for j in range(self.pieces):
             at = piece == j
             if np.any(at):
-                out[at] = _cheb.chebval(2.0 * (y[at] - b[j]) / (b[j + 1] - b[j]) - 1.0, coef[j])
+                out[at] = _cheb.chebval(np.clip(self.local(j, y[at]), -1.0, 1.0), coef[j])
         return out
 
     def distinct(self):
@@ -439,8 +480,8 @@ class _Mesh:
 
 
 @lru_cache(maxsize=64)
-def _mesh(breakpoints: tuple, n: int) -> _Mesh:
-    return _Mesh(breakpoints, n)
+def _mesh(breakpoints: tuple, n: int, maps: tuple | None = None) -> _Mesh:
+    return _Mesh(breakpoints, n, maps)
 
 
 class _PiecewiseProfile:
@@ -448,27 +489,30 @@ class _PiecewiseProfile:
 
     def __init__(self, mesh: _Mesh, values):
         b = mesh.breakpoints
-        self.parts = [(lo, hi, _ChebyshevProfile(c)) for (lo, hi), c in zip(itertools.pairwise(b),
-                                                                               mesh.coefficients(values))]
+        self.parts = [(lo, hi, kind, _ChebyshevProfile(c)) for (lo, hi), kind, c in
+                      zip(itertools.pairwise(b), mesh.maps, mesh.coefficients(values))]
+
+    @staticmethod
+    def _at(lo, hi, kind, part, y):
+        return part(float(_unstretch(kind, (y - lo) / (hi - lo))))
 
     def __call__(self, y):
-        for lo, hi, part in self.parts:
+        for lo, hi, kind, part in self.parts:
             if y <= hi:
-                return part((y - lo) / (hi - lo))
-        lo, hi, part = self.parts[-1]
-        return part((y - lo) / (hi - lo))
+                return self._at(lo, hi, kind, part, y)
+        return self._at(*self.parts[-1], y)
 
     def crossings(self, level) -> list:
         out = []
-        for lo, hi, part in self.parts:
+        for lo, hi, kind, part in self.parts:
             for t in part.crossings(level):
-                y = lo + (hi - lo) * t
+                y = lo + (hi - lo) * float(_stretch(kind, np.array(t))[0])
                 if not out or y - out[-1] > 1e-13:  # a crossing on a breakpoint is seen by both pieces
                     out.append(y)
         return out
 
     def maximum(self) -> float:
-        return max(part.maximum() for _, _, part in self.parts)
+        return max(part.maximum() for *_, part in self.parts)
 
     def width_below(self, level) -> float:
         """The measure of {y in [0, 1] : profile(y) < level}, from the crossings."""
@@ -578,6 +622,8 @@ class KineticSolution:
     yielded_fraction: float = 1.0
     #: the pieces of the mesh, 0 = b_0 < b_1 < … = 1 (the profiles' kinks; (0, 1) without any)
     breakpoints: tuple = (0.0, 1.0)
+    #: the map of each piece: None (Chebyshev points), "left" or "right" (clustered towards that end)
+    piece_maps: tuple = (None,)
 
     @property
     def intervals(self) -> int:
@@ -587,7 +633,7 @@ class KineticSolution:
     @property
     def mesh(self) -> _Mesh:
         """The collocation mesh of the profiles (points, differentiation, integration, weights)."""
-        return _mesh(tuple(self.breakpoints), self.intervals)
+        return _mesh(tuple(self.breakpoints), self.intervals, tuple(self.piece_maps))
 
     @property
     def thermal_velocity(self) -> np.ndarray:
@@ -1039,10 +1085,11 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
     # mesh with a breakpoint on each kink (spectral convergence; one Chebyshev domain converges
     # algebraically there); a start's breakpoints are the first guess of this problem's
     kinked = sources is None and _friction_kind(problem.closure.frictional)[0] != "none"
-    breaks = (0.0, 1.0)
+    one_domain = ((0.0, 1.0), (None,))
+    layout = one_domain  # (breakpoints, the map of each piece)
     if start is not None:
         if kinked and len(start.breakpoints) > 2:
-            breaks = tuple(start.breakpoints)
+            layout = (tuple(start.breakpoints), tuple(start.piece_maps))
         start_n = start.intervals * (len(start.breakpoints) - 1)
         if start_n > n and refine and sources is None:
             n = start_n  # the start needed more points (a refined neighbour): so will this problem
@@ -1050,22 +1097,26 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
     level = 0  # refinements so far: each doubles the intervals of every piece
 
     def mesh():
-        return _mesh(breaks, max(MIN_PIECE_INTERVALS << level, _piece_intervals(n, len(breaks) - 1)))
+        points, maps = layout
+        return _mesh(points, max(MIN_PIECE_INTERVALS << level, _piece_intervals(n, len(points) - 1)), maps)
 
     sol, polished = None, False
-    if start is not None and start.y.size == mesh().y.size and tuple(start.breakpoints) == breaks:
+    if (start is not None and not kinked and start.y.size == mesh().y.size
+            and (tuple(start.breakpoints), tuple(start.piece_maps)) == layout):
         # a start on the same points is close: the linear form alone converges from it (half the work)
         try:
             sol, polished = _newton(problem, mesh(), tol, min(max_iterations, 20), start, "linear", sources), True
         except SolverError:
             pass
     if sol is None:
-        breaks = (0.0, 1.0)
+        layout = one_domain
         try:
-            # a frictional problem's first solve only places the kinks: on one domain of at least 64
-            # intervals (fewer put them far off, and every move of a breakpoint costs a solve)
-            sol = _robust(problem, max(n, 64) if kinked else n, max_iterations, start,
-                          continuation and sources is None, sources)
+            # a frictional problem's first solve only places the kinks (a start's kinks have moved
+            # with the problem): on one domain of 64 intervals, to 1e-6 (fewer intervals put them far
+            # off, and every move of a breakpoint costs a solve; more cost more)
+            sol = _robust(problem, PLACEMENT_INTERVALS if kinked else n, max_iterations, start,
+                          continuation and sources is None, sources, tol=1e-6 if kinked else 1e-9)
+            polished = kinked  # (the pieces replace it)
         except SolverError as exc:
             if getattr(problem.closure.dufour_model, "dufour_form", None) == "mfix":
                 # measured: the effective conductivity falls to 0.2 κ at φ = 0.73 (φ̄ = 0.5, h = 16 d)
@@ -1074,6 +1125,7 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
                                   "(dufour_form='log-derivative' keeps it positive)") from None
             raise
     iterations, moves, stale = 0, 0, 0
+    placement = sol if kinked else None
     while True:
         # polish in the linear form (the polynomial through Θ: spectral accuracy where the log form's
         # ln Θ converges slowly); keep the log form's answer where the polish cannot improve it
@@ -1088,28 +1140,33 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
         iterations += sol.iterations
         if kinked and moves < 8:
             # move the breakpoints onto the kinks of this solution: each move places them to the
-            # accuracy of the last solution, which a breakpoint off a kink by δ spoils only by O(δ²)
+            # accuracy of the last solution (solved to 1e-7 only: the last one is polished below)
             found = _kinks(problem, sol)
-            if len(found) != len(breaks) or max(abs(u - v) for u, v in zip(found, breaks)) > MOVE_TOLERANCE:
+            if (found[1] != layout[1] or len(found[0]) != len(layout[0]) or not _same_mesh(sol.mesh, mesh())
+                    or max(abs(u - v) for u, v in zip(found[0], layout[0])) > MOVE_TOLERANCE):
                 moves += 1
-                previous, breaks, before = breaks, found, sol
-                try:
-                    sol, polished = _newton(problem, mesh(), tol, min(max_iterations, 20), sol, "linear"), True
-                except SolverError:
-                    try:
-                        sol = _newton(problem, mesh(), 1e-9, min(max_iterations, 30), sol, "log")
-                    except SolverError:
-                        sol = None
+                previous, layout, before = layout, found, sol
+                sol = _solve_on(problem, mesh(), max(tol, 1e-7), max_iterations, before)
                 # keep the new mesh unless it is worse by more than noise (a yield stress as stiff as
                 # Schaeffer's, 1e24 Pa, has a round-off floor on small pieces above what one fine domain reaches)
-                if sol is not None and sol.budget_error <= 10.0 * max(before.budget_error, 1e-13):
+                if sol is not None and (before is placement
+                                        or sol.budget_error <= 10.0 * max(before.budget_error, 1e-13)):
                     # a kink whose place the profile fixes poorly (the cap, where φ is nearly flat)
                     # keeps moving without gain: two moves that do not halve the budget end it
-                    stale = stale + 1 if sol.budget_error > 0.5 * before.budget_error else 0
+                    if before is not placement:
+                        stale = stale + 1 if sol.budget_error > 0.5 * before.budget_error else 0
                     if stale >= 2:
                         moves = 8
+                    polished = True
                     continue
-                sol, breaks, moves = before, previous, 8
+                sol, layout, moves = before, previous, 8
+            if sol.residual > tol:  # the breakpoints are in place: the last solve to tol
+                try:
+                    last = _newton(problem, sol.mesh, tol, min(max_iterations, 20), sol, "linear")
+                    iterations += last.iterations
+                    sol = last
+                except SolverError:
+                    pass
         # verified: the discrete energy budget closes only where the profiles are resolved
         if sources is not None or sol.budget_error < BUDGET_TOLERANCE:
             return dataclasses.replace(sol, iterations=iterations)
@@ -1120,14 +1177,28 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
         n, level = min(2 * n, 1024), level + 1  # the coarse solution is a close start on the finer points
         moves = stale = 0
         sol = _refined(problem, mesh(), max_iterations, sol, continuation and sources is None, sources)
-        breaks = tuple(sol.breakpoints)
+        layout = (tuple(sol.breakpoints), tuple(sol.piece_maps))
 
 
-#: the pieces graded towards a kink of the frictional pressure: breakpoints at these fractions of
-#: the distance to the next breakpoint
-GRADING = (0.02, 0.1, 0.4)
+def _same_mesh(a: _Mesh, b: _Mesh) -> bool:
+    return a.breakpoints == b.breakpoints and a.n == b.n and a.maps == b.maps
+
+
+def _solve_on(problem, mesh, tol, max_iterations, start):
+    """The solution on ``mesh`` from a close ``start``: the linear form, else the log form; None if neither."""
+    try:
+        return _newton(problem, mesh, tol, min(max_iterations, 20), start, "linear")
+    except SolverError:
+        try:
+            return _newton(problem, mesh, max(tol, 1e-9), min(max_iterations, 30), start, "log")
+        except SolverError:
+            return None
+
+
 #: the fewest Chebyshev intervals of a piece
 MIN_PIECE_INTERVALS = 16
+#: the one domain on which a frictional problem is solved first, to find its kinks
+PLACEMENT_INTERVALS = 64
 
 
 def _piece_intervals(n: int, pieces: int) -> int:
@@ -1136,8 +1207,9 @@ def _piece_intervals(n: int, pieces: int) -> int:
 
 
 def _kinks(problem: KineticProblem, sol: KineticSolution) -> tuple:
-    """Breakpoints (0, …, 1) on the kinks of a frictional solution: where φ crosses the onset φ_min
-    of the frictional pressure and, with a Coulomb yield stress Y = p_f sin ϕ, where |τ| crosses Y.
+    """The mesh layout (breakpoints (0, …, 1), the map of each piece) on the kinks of a frictional
+    solution: where φ crosses the onset φ_min of the frictional pressure or Johnson–Jackson's cap
+    φ_max − δ_min and, with a Coulomb yield stress Y = p_f sin ϕ, where |τ| crosses Y.
 
     Kinks closer than 1e-9 to a wall or to each other are merged (a piece needs some width).
     """
@@ -1146,7 +1218,8 @@ def _kinks(problem: KineticProblem, sol: KineticSolution) -> tuple:
     levels = [frictional.phi_min]
     if hasattr(frictional, "delta_min"):  # Johnson–Jackson's cap of 1/(φ_max − φ) at 1/δ_min: a kink in p_f'
         levels.append(frictional.phi_max - frictional.delta_min)
-    found = [y for level in levels for y in sol._profile("solid_fraction").crossings(level)]
+    phi_profile = sol._profile("solid_fraction")
+    found = [y for level in levels for y in phi_profile.crossings(level)]
     if kind == "coulomb":
         mesh = sol.mesh
         unit = problem.bulk_density * problem.gravity * problem.channel_width
@@ -1161,29 +1234,27 @@ def _kinks(problem: KineticProblem, sol: KineticSolution) -> tuple:
         kinks.pop()
     kinks.append(1.0)
     # on the frictional side of the onset the solution is analytic but nearly singular at the
-    # kink: pieces graded towards it (1, 5 and 20 % of the distance to the next breakpoint, as
-    # hp-elements towards a corner) restore fast convergence (measured at φ̄ = 0.55: 1e-9 in P
-    # with 16 intervals a piece, against 5e-3 on one piece between the onsets)
-    profile = sol._profile("solid_fraction")
+    # kink (a corner of the model, as in finite elements): the piece there is mapped towards it
+    # (measured at φ̄ = 0.55, h = 40 d: 1e-9 in P with 32 intervals on 5 pieces, 3e-6 unmapped);
+    # a piece between two onsets facing each other is split in the middle, one map each
+    profile = phi_profile
     onsets = profile.crossings(frictional.phi_min)
-    caps = profile.crossings(levels[1]) if len(levels) > 1 else []
 
-    def near(y, points):
-        return min((abs(y - o) for o in points), default=1.0) <= 1e-9
+    def onset(y):
+        return min((abs(y - o) for o in onsets), default=1.0) <= 1e-9
 
-    out = set(kinks)
-    for j in range(1, len(kinks) - 1):
-        b = kinks[j]
-        if not (near(b, onsets) or near(b, caps)):
-            continue  # a yield surface
-        for side, neighbour in ((1.0, kinks[j + 1]), (-1.0, kinks[j - 1])):
-            span = abs(neighbour - b)
-            # towards the frictional side of an onset, and on both sides of the cap
-            if near(b, caps) or profile(b + side * 1e-3 * span) > frictional.phi_min:
-                # the distance to the neighbour, or to the middle of two kinks facing each other
-                reach = 0.5 * span if near(neighbour, onsets) or near(neighbour, caps) else span
-                out.update(b + side * g * reach for g in GRADING)
-    return tuple(sorted(out))
+    points, maps = [0.0], []
+    for lo, hi in itertools.pairwise(kinks):
+        span = hi - lo
+        left = onset(lo) and profile(lo + 1e-3 * span) > frictional.phi_min
+        right = onset(hi) and profile(hi - 1e-3 * span) > frictional.phi_min
+        if left and right:
+            points += [0.5 * (lo + hi), hi]
+            maps += ["left", "right"]
+        else:
+            points.append(hi)
+            maps.append("left" if left else "right" if right else None)
+    return tuple(points), tuple(maps)
 
 
 def _refined(problem, mesh, max_iterations, coarse, continuation, sources=None):
@@ -1195,9 +1266,8 @@ def _refined(problem, mesh, max_iterations, coarse, continuation, sources=None):
         return _robust(problem, mesh.n * mesh.pieces, max_iterations, None, continuation, sources)
 
 
-def _robust(problem, n, max_iterations, start, continuation, sources=None):
+def _robust(problem, n, max_iterations, start, continuation, sources=None, tol=1e-9):
     """The log form, with continuation in the channel width if the direct solve fails."""
-    tol = 1e-9
     try:
         # from the uniform start Newton either converges in a few tens of iterations or not at
         # all: do not spend the whole allowance before continuing from a narrow channel
@@ -1608,8 +1678,9 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
     res, scale, _, (phi, theta, co, tau, rate, us0, us1, tw0, tw1, qw0, qw1) = out
     u = us0 + imat @ rate
     heat = float(w @ (co["viscosity"] * rate**2))
-    # τγ̇ − μγ̇² is exactly zero without a frictional stress (the difference would be round-off)
-    frictional_work = 0.0 if sc.friction == "none" else float(w @ (tau * rate)) - heat
+    # the frictional stress's work τ_f γ̇ = μ_f γ̇² + Y |γ̇| (exactly 0 where p_f = 0)
+    frictional_work = 0.0 if sc.friction == "none" else float(
+        w @ (co["frictional_viscosity"] * rate**2 + co["yield"] * np.abs(rate)))
     diss = float(w @ co["dissipation"])
     slip_work = (tw0 * us0 if slip0 else 0.0) + (tw1 * us1 if slip1 else 0.0)
     # the walls' collisional losses: slip work minus the net flux into the flow
@@ -1621,7 +1692,8 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
         shear_heating=heat, collisional_dissipation=diss, wall_slip_work=float(slip_work),
         wall_loss=float(wall_loss), residual=norm, iterations=it, log_free_volume=x[:m].copy(),
         log_granular_temperature=x[m:2 * m].copy(), frictional_work=frictional_work,
-        yielded_fraction=_yielded_fraction(sc, mesh, co, tau), breakpoints=mesh.breakpoints)
+        yielded_fraction=_yielded_fraction(sc, mesh, co, tau), breakpoints=mesh.breakpoints,
+        piece_maps=mesh.maps)
 
 
 def _eliminate_and_solve(jac, rhs, m):
