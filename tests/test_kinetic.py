@@ -243,3 +243,27 @@ def test_the_continuation_reaches_a_width_just_above_its_narrow_start():
                                    min_step=1e-2, max_steps=60)
     assert sol.problem.channel_width == p.channel_width and steps >= 1
     assert abs(sol.weight - 1.0) < 1e-8 and sol.residual < 1e-9  # the log form's stage, to its tolerance
+
+
+def test_a_mesh_of_mapped_pieces_differentiates_and_integrates_spectrally():
+    # three pieces, two mapped towards their breakpoint: d/dy, d²/dy², ∫₀^y and the interpolant
+    # of f = exp(sin 3y) against the closed forms
+    from grainflow.steady.kinetic import _mesh, _PiecewiseProfile
+
+    mesh = _mesh((0.0, 0.3, 0.55, 1.0), 32, (None, "left", "right"))
+    y = mesh.y
+    f, df = np.exp(np.sin(3 * y)), 3 * np.cos(3 * y) * np.exp(np.sin(3 * y))
+    d2f = (9 * np.cos(3 * y) ** 2 - 9 * np.sin(3 * y)) * np.exp(np.sin(3 * y))
+    assert np.max(np.abs(mesh.dmat @ f - df)) < 1e-10
+    # (D² amplifies round-off by ~n⁴/(L g')², largest at a mapped piece's clustered end: 3e-6 of 9)
+    assert np.max(np.abs(mesh.d2mat @ f - d2f)) < 1e-5
+    from scipy.integrate import quad
+
+    for k in (5, 40, 70, 98):
+        exact = quad(lambda t: np.exp(np.sin(3 * t)), 0.0, y[k], epsabs=1e-14)[0]
+        assert abs((mesh.imat @ f)[k] - exact) < 1e-12
+    fine = np.linspace(0.0, 1.0, 101)
+    assert np.max(np.abs(mesh.evaluate(f, fine) - np.exp(np.sin(3 * fine)))) < 1e-12
+    # the crossings of a level, mapped back from each piece's variable
+    crossings = _PiecewiseProfile(mesh, np.sin(3 * y)).crossings(0.5)
+    assert np.allclose(crossings, [np.arcsin(0.5) / 3, (np.pi - np.arcsin(0.5)) / 3], atol=1e-12)

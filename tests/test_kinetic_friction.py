@@ -41,7 +41,7 @@ def si_fields(s):
     return s.solid_fraction, theta, tau, rate
 
 
-# 384 intervals shared by the pieces between the kinks (about 40 each): the budget closes to 1e-12
+# 384 intervals shared by the pieces between the kinks (about 80 each): the budget closes to 1e-11 or better
 @pytest.fixture(scope="module")
 def linear():
     return solve_kinetic(dense(JohnsonJacksonFriction(), 0.5), n_points=384)
@@ -52,7 +52,12 @@ def coulomb():
     return solve_kinetic(dense(JohnsonJacksonFriction(viscosity_form="coulomb"), 0.5), n_points=384)
 
 
-@pytest.mark.parametrize("which", ["linear", "coulomb"])
+@pytest.fixture(scope="module")
+def schaeffer():
+    return solve_kinetic(dense(SchaefferFriction(), 0.5), n_points=384)
+
+
+@pytest.mark.parametrize("which", ["linear", "coulomb", "schaeffer"])
 def test_normal_stress_is_uniform_and_the_walls_carry_the_weight(which, request):
     s = request.getfixturevalue(which)
     p = s.problem

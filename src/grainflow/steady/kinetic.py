@@ -796,6 +796,7 @@ class KineticSolution:
         out.update({k: (float(v) if math.isfinite(v) else None) for k, v in self.scalars.items()})
         out["warnings"] = list(self.warnings)
         out["breakpoints"] = [float(b) for b in self.breakpoints]
+        out["piece_maps"] = list(self.piece_maps)
         keep = self.mesh.distinct()  # a breakpoint once
         for name in KINETIC_PROFILES:
             out[name] = [float(v) for v in getattr(self, name)[keep]]
