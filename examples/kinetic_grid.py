@@ -66,7 +66,7 @@ def main():
                 worst, name = largest_change(unverified(problem, n, ref), ref)
                 cells.append(f"{worst:.1e} ({name})")
             except Exception as exc:  # noqa: BLE001 (a row of the table, not a crash)
-                cells.append(f"fails: {type(exc).__name__}")
+                cells.append("unresolved" if "not resolved" in str(exc) else f"fails: {type(exc).__name__}")
         print(f"| {label} | " + " | ".join(cells) + " |", flush=True)
 
 

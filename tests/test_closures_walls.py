@@ -217,3 +217,19 @@ def test_arrays():
     phi = np.array([0.1, 0.3, 0.5])
     out = law.shear_stress_dtheta(phi, 0.01, 0.1, M, c)
     assert out.shape == (3,) and out[1] == pytest.approx(law.shear_stress_dtheta(0.3, 0.01, 0.1, M, c))
+
+
+def test_the_scalar_johnson_jackson_linearization_is_the_array_one():
+    # the steady solver's scalar fast path and the general (array) path: the same formulas
+    from grainflow.closures import JohnsonJacksonWall, Material, closure
+
+    wall, grains, model = JohnsonJacksonWall(0.3, 0.8), Material(2500.0, 1e-3, 0.9), closure("lun")
+    rng = np.random.default_rng(1)
+    for _ in range(100):
+        phi, theta = float(rng.uniform(0.01, 0.6)), float(10 ** rng.uniform(-6, 0))
+        slip = float(rng.choice([0.0, 10 ** rng.uniform(-3, 1)]))
+        fast = wall.linearization(phi, theta, slip, grains, model)
+        full = wall.linearization(np.array([phi]), np.array([theta]), np.array([slip]), grains, model)
+        assert set(fast) == set(full)
+        for key, value in fast.items():
+            assert value == pytest.approx(float(np.asarray(full[key]).ravel()[0]), rel=1e-14, abs=1e-300), key

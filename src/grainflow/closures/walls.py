@@ -44,6 +44,7 @@ from ..validate import Interval, real, suggest
 from ._common import NON_NEGATIVE, POSITIVE, UNIT, check_material, number, plain, solid_fraction, temperature
 
 SQRT3 = math.sqrt(3.0)
+_SCALAR = (float, np.float64)
 SQRT_6PI = math.sqrt(6.0 * math.pi)
 
 _DERIVATIVES = ("shear_stress", "shear_stress_dphi", "shear_stress_dtheta", "shear_stress_dslip",
@@ -402,6 +403,9 @@ class JohnsonJacksonWall(_WallLaw):
 
     def linearization(self, phi, theta, slip_velocity, material, closure) -> dict:
         """τ_w, q_w and their derivatives at once, B and φ′ evaluated once (the methods above read it)."""
+        if (not self.variable_specularity and type(phi) in _SCALAR and type(theta) in _SCALAR
+                and type(slip_velocity) in _SCALAR and 0.0 < theta < math.inf and 0.0 <= slip_velocity < math.inf):
+            return self._scalar_linearization(float(phi), float(theta), float(slip_velocity), material, closure)
         b, b_phi, b_theta, theta = self._base(phi, theta, material, closure)
         sp, slope = self._specularity_and_slope(theta, slip_velocity)
         u = np.asarray(slip_velocity, dtype=float)
@@ -417,6 +421,27 @@ class JohnsonJacksonWall(_WallLaw):
                 "energy_flux_dphi": plain(b_phi * (sp * u**2 / 6.0 - lost * theta / 4.0)),
                 "energy_flux_dtheta": plain(work_theta - 1.5 * b * lost / 4.0),
                 "energy_flux_dslip": plain(b / 6.0 * u * (2.0 * sp + slope))}
+
+    def _scalar_linearization(self, phi, theta, u, material, closure) -> dict:
+        """:meth:`linearization` for one state of floats, constant φ′ (the same formulas without numpy's
+        per-call overhead: the steady solver asks for it at every Newton step and line-search trial)."""
+        material = check_material(material)
+        phi_max = closure.radial.phi_max if self.packing is None else self.packing
+        g0, dg0 = float(closure.g0(phi)), float(closure.radial.dg0_dphi(phi))
+        root = math.sqrt(theta)
+        pre = math.pi * SQRT3 * material.density / phi_max
+        b = pre * phi * g0 * root
+        b_phi = pre * (g0 + phi * dg0) * root
+        b_theta = 0.5 * b / theta
+        sp, lost = self.specularity, 1.0 - self.wall_restitution**2
+        moving = u > 0
+        return {"shear_stress": b / 6.0 * sp * u, "shear_stress_dphi": b_phi / 6.0 * sp * u,
+                "shear_stress_dtheta": b_theta / 6.0 * sp * u if moving else 0.0,
+                "shear_stress_dslip": b / 6.0 * sp,
+                "energy_flux": b / 6.0 * sp * u**2 - b / 4.0 * lost * theta,
+                "energy_flux_dphi": b_phi * (sp * u**2 / 6.0 - lost * theta / 4.0),
+                "energy_flux_dtheta": (b_theta * sp * u**2 / 6.0 if moving else 0.0) - 1.5 * b * lost / 4.0,
+                "energy_flux_dslip": b / 6.0 * u * 2.0 * sp}
 
 
 @dataclass(frozen=True)

@@ -314,9 +314,34 @@ class _ChebyshevProfile:
         out = []
         for k in np.flatnonzero(np.sign(f[:-1]) * np.sign(f[1:]) < 0):
             a, b = self.SCAN[k], self.SCAN[k + 1]
-            out.append(float(brentq(lambda y: self(y) - level, a, b, xtol=1e-14, rtol=1e-14)))
+            root = self._newton_root(level, a, b, f[k], f[k + 1])
+            out.append(root if root is not None else
+                       float(brentq(lambda y: self(y) - level, a, b, xtol=1e-14, rtol=1e-14)))
         out += [float(self.SCAN[k]) for k in np.flatnonzero(f == 0.0)]
         return sorted(out)
+
+    def _newton_root(self, level, a, b, fa, fb):
+        """The crossing in the bracket [a, b] (1/512 wide) by Newton's method from the secant: a few
+        evaluations where Brent's method takes tens; None if a step leaves the bracket."""
+        d = self.__dict__.get("_slope")
+        if d is None:
+            d = self.__dict__["_slope"] = _cheb.chebder(self.coef)
+        t = a - fa * (b - a) / (fb - fa)
+        for _ in range(6):
+            x = 2.0 * t - 1.0
+            value = float(_cheb.chebval(x, self.coef)) - level
+            slope = 2.0 * float(_cheb.chebval(x, d))
+            if value == 0.0:
+                return t
+            if slope == 0.0:
+                return None
+            step = value / slope
+            t -= step
+            if not a <= t <= b:
+                return None
+            if abs(step) <= 1e-15:
+                return t
+        return t if abs(step) <= 1e-13 else None
 
     def maximum(self) -> float:
         """The largest value on [0, 1]."""
@@ -1521,8 +1546,9 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
             return res, scale, None, (phi, theta, co, tau, rate, us0, us1, tw0, tw1, qw0, qw1)
         jac = np.zeros((size, size))
         # pressure rows
-        jac[:m, :m] = np.diag((co["pressure_phi"] + co["frictional_phi"]) / pres)
-        jac[:m, m:2 * m] = np.diag(co["pressure_theta"] * theta / pres)
+        diag = np.arange(m)
+        jac[diag, diag] = (co["pressure_phi"] + co["frictional_phi"]) / pres
+        jac[diag, m + diag] = co["pressure_theta"] * theta / pres
         jac[:m, idx_p] = -ptot / pres**2  # (ptot includes the normal-stress source)
         # energy rows (all points; the wall rows are overwritten below)
         lk_z = co["conductivity_theta"] * theta / kap   # ∂ ln κ/∂z
@@ -1535,35 +1561,40 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
         heat_phi = rate**2 * co["viscosity_phi"] + 2.0 * mu * rate * rate_phi
         heat_z = (rate**2 * co["viscosity_theta"] + 2.0 * mu * rate * rate_theta) * theta
         if sc.has_dufour:  # G = μ_φ φ' and its derivatives
-            g_phi = np.diag(co["dufour_phi"] * dphi_y) + co["dufour"][:, None] * dmat
+            g_phi = _add_diagonal(co["dufour"][:, None] * dmat, co["dufour_phi"] * dphi_y)
             g_z = np.diag(co["dufour_theta"] * theta * dphi_y)
         if form == "log":
             e_z = d2mat + (2.0 * dz + dlnk)[:, None] * dmat + dz[:, None] * (dmat * lk_z)
-            e_z += np.diag(heat_z / kth - hh * (lk_z + 1.0) + gg * (lk_z + 1.0 - lg_z))
-            e_phi = dz[:, None] * (dmat * lk_phi) + np.diag(heat_phi / kth - hh * lk_phi - gg * (lg_phi - lk_phi))
+            _add_diagonal(e_z, heat_z / kth - hh * (lk_z + 1.0) + gg * (lk_z + 1.0 - lg_z))
+            e_phi = _add_diagonal(dz[:, None] * (dmat * lk_phi), heat_phi / kth - hh * lk_phi - gg * (lg_phi - lk_phi))
             e_phi += (heat_tau / kth)[:, None] * dtau_dphi
             e_t = heat_tau / kth
             if sc.has_dufour:
                 t_d = d_dufour / kth
-                e_phi += mesh.d_times(g_phi) / kth[:, None] - np.diag(t_d * lk_phi)
-                e_z += mesh.d_times(g_z) / kth[:, None] - np.diag(t_d * (lk_z + 1.0))
+                e_phi += mesh.d_times(g_phi) / kth[:, None]
+                _add_diagonal(e_phi, -t_d * lk_phi)
+                e_z += mesh.d_times(g_z) / kth[:, None]
+                _add_diagonal(e_z, -t_d * (lk_z + 1.0))
             if src["forced"]:
                 t_s = src["energy"] / kth
-                e_phi -= np.diag(t_s * lk_phi)
-                e_z -= np.diag(t_s * (lk_z + 1.0))
+                _add_diagonal(e_phi, -t_s * lk_phi)
+                _add_diagonal(e_z, -t_s * (lk_z + 1.0))
             # wall energy rows: flux = κ Θ z' (+ μ_φ φ')
-            f_z = kth[:, None] * dmat + np.diag((co["conductivity_theta"] * theta + kap) * theta * dz)
+            f_z = _add_diagonal(kth[:, None] * dmat, (co["conductivity_theta"] * theta + kap) * theta * dz)
             f_phi = np.diag(co["conductivity_phi"] * theta * dz)
             if sc.has_dufour:
                 f_z, f_phi = f_z + g_z, f_phi + g_phi
         else:
             d_th = dmat * theta  # ∂(DΘ)/∂z = D diag(Θ)
-            f_z = kap[:, None] * d_th + np.diag(dth * co["conductivity_theta"] * theta)
+            f_z = _add_diagonal(kap[:, None] * d_th, dth * co["conductivity_theta"] * theta)
             f_phi = np.diag(dth * co["conductivity_phi"])
             if sc.has_dufour:
                 f_z, f_phi = f_z + g_z, f_phi + g_phi
-            e_z = mesh.d_times(f_z) + np.diag(heat_z - co["dissipation_theta"] * theta)
-            e_phi = mesh.d_times(f_phi) + np.diag(heat_phi - co["dissipation_phi"])
+                e_phi = mesh.d_times(f_phi)
+            else:  # D times a diagonal: its columns scaled
+                e_phi = dmat * (dth * co["conductivity_phi"])[None, :]
+            e_z = _add_diagonal(mesh.d_times(f_z), heat_z - co["dissipation_theta"] * theta)
+            _add_diagonal(e_phi, heat_phi - co["dissipation_phi"])
             e_phi += heat_tau[:, None] * dtau_dphi
             e_t = heat_tau
         jac[m + 1:2 * m - 1, :m] = e_phi[1:-1]
@@ -1695,6 +1726,12 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
         log_granular_temperature=x[m:2 * m].copy(), frictional_work=frictional_work,
         yielded_fraction=_yielded_fraction(sc, mesh, co, tau), breakpoints=mesh.breakpoints,
         piece_maps=mesh.maps)
+
+
+def _add_diagonal(matrix, values):
+    """``matrix += diag(values)`` in place (no m × m temporary); returns ``matrix``."""
+    matrix.flat[:: matrix.shape[1] + 1] += values
+    return matrix
 
 
 def _eliminate_and_solve(jac, rhs, m):
