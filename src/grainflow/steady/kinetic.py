@@ -1141,7 +1141,7 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
             # with the problem): on one domain of 64 intervals, to 1e-6 (fewer intervals put them far
             # off, and every move of a breakpoint costs a solve; more cost more)
             sol = _robust(problem, PLACEMENT_INTERVALS if kinked else n, max_iterations, start,
-                          continuation and sources is None, sources, tol=1e-6 if kinked else 1e-9)
+                          continuation and sources is None, sources, tol=PLACEMENT_TOLERANCE if kinked else 1e-9)
             polished = kinked  # (the pieces replace it)
         except SolverError as exc:
             if getattr(problem.closure.dufour_model, "dufour_form", None) == "mfix":
@@ -1172,7 +1172,7 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
                     or max(abs(u - v) for u, v in zip(found[0], layout[0])) > MOVE_TOLERANCE):
                 moves += 1
                 previous, layout, before = layout, found, sol
-                sol = _solve_on(problem, mesh(), max(tol, 1e-7), max_iterations, before)
+                sol = _solve_on(problem, mesh(), max(tol, MOVE_RESIDUAL), max_iterations, before)
                 # keep the new mesh unless it is worse by more than noise (a yield stress as stiff as
                 # Schaeffer's, 1e24 Pa, has a round-off floor on small pieces above what one fine domain reaches)
                 if sol is not None and (before is placement
@@ -1189,10 +1189,14 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
             if sol.residual > tol:  # the breakpoints are in place: the last solve to tol
                 try:
                     last = _newton(problem, sol.mesh, tol, min(max_iterations, 20), sol, "linear")
-                    iterations += last.iterations
-                    sol = last
                 except SolverError:
-                    pass
+                    try:  # the log form's answer, as for one domain
+                        last = _newton(problem, sol.mesh, max(tol, 1e-9), min(max_iterations, 30), sol, "log")
+                    except SolverError:
+                        raise SolverError(f"the kinetic solver did not converge on the mesh of pieces between the "
+                                          f"kinks (largest scaled residual {sol.residual:.2e})") from None
+                iterations += last.iterations
+                sol = last
         # verified: the discrete energy budget closes only where the profiles are resolved
         if sources is not None or sol.budget_error < BUDGET_TOLERANCE:
             return dataclasses.replace(sol, iterations=iterations)
@@ -1223,8 +1227,12 @@ def _solve_on(problem, mesh, tol, max_iterations, start):
 
 #: the fewest Chebyshev intervals of a piece
 MIN_PIECE_INTERVALS = 16
-#: the one domain on which a frictional problem is solved first, to find its kinks
+#: the one domain on which a frictional problem is solved first, to find its kinks, and the residual
+#: it is solved to
 PLACEMENT_INTERVALS = 64
+PLACEMENT_TOLERANCE = 1e-6
+#: the residual to which a solve after a move of the breakpoints is taken (the last one: to tol)
+MOVE_RESIDUAL = 1e-7
 
 
 def _piece_intervals(n: int, pieces: int) -> int:
