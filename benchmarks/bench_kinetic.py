@@ -14,8 +14,8 @@ e_w = 0.9; h = 40 d):
 Each solver is run at the cheapest setting that reaches 1e-8 relative in the wall pressure P
 and the centre velocity u(1/2), both measured against a reference: solve_kinetic at many points
 (n = 128, 256, 512; each from the last), cross-checked against solve_kinetic_bvp at
-tol = 1e-8. Where the two finest do not agree with each other to 1e-9 (the
-frictional case: p_f has a kink, the δ_min cap, inside the channel), the solve_bvp solution at
+tol = 1e-8. Where the two finest do not agree with each other to 1e-9 (as one Chebyshev
+domain across the kinks of a frictional pressure did not), the solve_bvp solution at
 tol = 1e-8 is the reference and the table says so. Settings tried: solve_kinetic's n_points
 (with ``refine=False``, so that n is the n used), solve_bvp's ``tol`` (loosest first), each
 for its own start:
