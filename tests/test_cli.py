@@ -98,3 +98,14 @@ def test_paper_figures(tmp_path):
     assert float(f2["plug_fraction"]) == 0
     assert all(float(r["plug_fraction"]) > 0.3 for r in rows["fig3_thermal_velocity"])  # plug at gamma = 0.1
     assert float(rows["fig6_large_grains"][0]["plug_fraction"]) == 0  # large grains: no plug
+
+
+@pytest.mark.parametrize(("flags", "missing", "hint"), [
+    (["--gamma", "0.01", "--delta", "0.01", "--free-space", "0.1"], "--wall-restitution", "required unless --si or --case"),
+    (["--si", "--grain-diameter", "2 mm"], "--channel-width", "required with --si unless --case"),
+])
+def test_a_missing_parameter_names_the_right_alternative(flags, missing, hint):
+    r = run("solve", *flags)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    line = r.stderr.strip().splitlines()[-1]
+    assert missing in line and hint in line

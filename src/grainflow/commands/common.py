@@ -277,7 +277,10 @@ def _check_channel_given(args, command, si):
         tuple(name for name, _ in PARAMS.values())
     for name in required:
         if getattr(args, name, None) is None:
-            raise InputError(name, "given" + ("" if command == "sweep" else " (required unless --si or --case)"), None)
+            # (with --si the SI flags are the required ones: "unless --si" would point the wrong way)
+            unless = "" if command == "sweep" else " (required with --si unless --case)" if si else \
+                " (required unless --si or --case)"
+            raise InputError(name, "given" + unless, None)
     if si and args.free_space is None and args.solid_fraction is None:
         raise InputError("free_space/solid_fraction", "one of the two (not both, not neither)", None)
     if not si:
