@@ -106,6 +106,25 @@ def test_pipeline_runs_and_writes_everything(ci_run):
     assert np.isfinite(table.drop(columns="source").to_numpy()).all()
 
 
+def test_a_finished_run_is_analysed_again_without_lammps(ci_run, monkeypatch, capsys):
+    # the same command on the finished folder: no particle engine is looked for, the outputs are rewritten
+    _, out = ci_run
+    import grainflow.dem.lammps_io as lammps_io
+
+    def no_lammps():
+        raise SolverError("LAMMPS not found (the test hid it)")
+
+    monkeypatch.setattr(lammps_io, "find_lammps", no_lammps)
+    before = (out / "table.csv").read_text()
+    (out / "table.csv").unlink()
+    assert main(["dem", str(CI_CASE), "--out", str(out), "--no-progress"]) == 0
+    assert (out / "table.csv").read_text() == before
+    # a folder that is not finished still needs LAMMPS, and says so in one line
+    other = out.parent / "unfinished"
+    assert main(["dem", str(CI_CASE), "--out", str(other), "--no-progress"]) == 1
+    assert "LAMMPS not found" in capsys.readouterr().err
+
+
 def test_steady_run_balances_weight_and_momentum(ci_run):
     _, out = ci_run
     ds = xr.open_dataset(out / "dem.nc")

@@ -241,8 +241,11 @@ def run_dem_cases(cases, outs, *, jobs=1, progress=True, overwrite=False):
         dem_setup(case)
         kinetic_settings(case)
     from .lammps_io import find_lammps
+    from .run import is_finished
 
-    find_lammps()  # no output folder is made for a run that cannot start
+    # no output folder is made for a run that cannot start; finished runs are analysed without LAMMPS
+    if not all(is_finished(*dem_setup(case)[:2], Path(out) / "lammps") for case, out in zip(cases, outs)):
+        find_lammps()
 
     def one(i):
         try:

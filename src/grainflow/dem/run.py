@@ -339,6 +339,20 @@ class DemRun:
 PLUG_THRESHOLD = 0.1
 
 
+def is_finished(channel: DemChannel, numerics: DemNumerics | None, path) -> bool:
+    """Whether the folder ``path`` holds this very run (same parameters), finished with an outcome:
+    then it is analysed again without LAMMPS."""
+    state_file = Path(path) / "state.json"
+    if not state_file.exists():
+        return False
+    try:
+        state = json.loads(state_file.read_text())
+    except (OSError, ValueError):
+        return False
+    return (state.get("version") == STATE_VERSION and state.get("outcome") is not None
+            and state.get("config") == _config(channel, numerics or DemNumerics()))
+
+
 def run_dem(channel: DemChannel, numerics: DemNumerics | None = None, path="dem", *, progress=True,
             overwrite=False, lammps: Lammps | None = None, label="dem", position=None) -> DemResult:
     """Run (or resume) one DEM channel in the folder ``path`` and analyse it (module docstring)."""
