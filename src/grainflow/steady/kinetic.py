@@ -1172,7 +1172,9 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
                     or max(abs(u - v) for u, v in zip(found[0], layout[0])) > MOVE_TOLERANCE):
                 moves += 1
                 previous, layout, before = layout, found, sol
-                sol = _solve_on(problem, mesh(), max(tol, MOVE_RESIDUAL), max_iterations, before)
+                # (the first pieces, on the kinks of one domain, are moved again anyway: a looser solve)
+                sol = _solve_on(problem, mesh(), max(tol, 1e-4 if before is placement else MOVE_RESIDUAL),
+                                max_iterations, before)
                 # keep the new mesh unless it is worse by more than noise (a yield stress as stiff as
                 # Schaeffer's, 1e24 Pa, has a round-off floor on small pieces above what one fine domain reaches)
                 if sol is not None and (before is placement
