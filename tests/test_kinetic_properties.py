@@ -109,3 +109,37 @@ def test_the_inverse_problem_refuses_a_bad_target_by_name(target):
         assert "\n" not in str(exc)
         return
     assert 0 < phi < PROBLEM.closure.phi_max and sol.mean_flow_velocity == sol.mean_flow_velocity
+
+
+@settings(max_examples=12, **SETTINGS)
+@given(phibar=st.floats(0.35, 0.6), width=st.floats(10.0, 40.0), form=st.sampled_from(["openfoam", "coulomb"]),
+       phi_min=st.floats(0.4, 0.55), right=st.booleans())
+def test_frictional_solutions_hold_their_balances_on_every_mesh(phibar, width, form, phi_min, right):
+    # the mesh of pieces between the kinks, on random dense channels (equal or unequal walls):
+    # an answer balances the weight and the normal stress and sits its breakpoints on the kinks,
+    # or the solver refuses in one line
+    from grainflow.closures import JohnsonJacksonFriction, LunSavage
+    from grainflow.steady.kinetic import solve_kinetic
+
+    grains = Material(density=2500.0, diameter=1e-3, restitution=0.9)
+    frictional = JohnsonJacksonFriction(phi_min=phi_min, viscosity_form=form)
+    wall_right = JohnsonJacksonWall(specularity=0.2, wall_restitution=0.8) if right else None
+    p = KineticProblem(closure("lun", radial=LunSavage(0.63), frictional=frictional), grains, width * 1e-3, phibar,
+                       JohnsonJacksonWall(0.5, 0.9), wall_right)
+    try:
+        s = solve_kinetic(p)
+    except SolverError as exc:
+        assert "\n" not in str(exc)
+        return
+    assert abs(s.weight - 1.0) < 1e-10 and s.budget_error < 1e-6
+    b = np.asarray(s.breakpoints)
+    assert b[0] == 0.0 and b[-1] == 1.0 and np.all(np.diff(b) > 0)
+    assert len(s.piece_maps) == len(b) - 1 and set(s.piece_maps) <= {None, "left", "right"}
+    total = p.closure.pressure(s.solid_fraction, s.granular_temperature * p.gravity * p.channel_width, grains) \
+        + p.closure.frictional_pressure(s.solid_fraction)
+    assert np.max(np.abs(total / (p.bulk_density * p.gravity * p.channel_width) / s.pressure - 1.0)) < 1e-8
+    # every onset of the frictional pressure the profile crosses is a breakpoint (to 1e-9 of h)
+    fine = np.linspace(0.0, 1.0, 4001)
+    phi = s.evaluate(fine, "solid_fraction") - phi_min
+    for k in np.flatnonzero(np.sign(phi[:-1]) * np.sign(phi[1:]) < 0):
+        assert np.min(np.abs(b - 0.5 * (fine[k] + fine[k + 1]))) < 3e-4

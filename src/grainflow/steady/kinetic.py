@@ -534,7 +534,17 @@ class _PiecewiseProfile:
                 y = lo + (hi - lo) * float(_stretch(kind, np.array(t))[0])
                 if not out or y - out[-1] > 1e-13:  # a crossing on a breakpoint is seen by both pieces
                     out.append(y)
-        return out
+        # a crossing on a breakpoint itself (where the solver put it): the two pieces end within
+        # round-off of the level, maybe on the same side of it; the sign changes across the joint
+        scan = _ChebyshevProfile.SCAN
+        for (lo, joint, kind_left, left), (_, hi, kind_right, right) in itertools.pairwise(self.parts):
+            before, after = left.scan[-2] - level, right.scan[1] - level
+            # (the span of the scan points either side of the joint: a crossing found there is this one)
+            near = (lo + (joint - lo) * float(_stretch(kind_left, np.array(scan[-2]))[0]),
+                    joint + (hi - joint) * float(_stretch(kind_right, np.array(scan[1]))[0]))
+            if np.sign(before) * np.sign(after) < 0 and not any(near[0] <= y <= near[1] for y in out):
+                out.append(joint)
+        return sorted(out)
 
     def maximum(self) -> float:
         return max(part.maximum() for *_, part in self.parts)
@@ -1188,17 +1198,17 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
                     polished = True
                     continue
                 sol, layout, moves = before, previous, 8
-            if sol.residual > tol:  # the breakpoints are in place: the last solve to tol
-                try:
-                    last = _newton(problem, sol.mesh, tol, min(max_iterations, 20), sol, "linear")
+        if kinked and sol.residual > tol:  # the breakpoints are in place (or stopped): the last solve to tol
+            try:
+                last = _newton(problem, sol.mesh, tol, min(max_iterations, 20), sol, "linear")
+            except SolverError:
+                try:  # the log form's answer, as for one domain
+                    last = _newton(problem, sol.mesh, max(tol, 1e-9), min(max_iterations, 30), sol, "log")
                 except SolverError:
-                    try:  # the log form's answer, as for one domain
-                        last = _newton(problem, sol.mesh, max(tol, 1e-9), min(max_iterations, 30), sol, "log")
-                    except SolverError:
-                        raise SolverError(f"the kinetic solver did not converge on the mesh of pieces between the "
-                                          f"kinks (largest scaled residual {sol.residual:.2e})") from None
-                iterations += last.iterations
-                sol = last
+                    raise SolverError(f"the kinetic solver did not converge on the mesh of pieces between the "
+                                      f"kinks (largest scaled residual {sol.residual:.2e})") from None
+            iterations += last.iterations
+            sol = last
         # verified: the discrete energy budget closes only where the profiles are resolved
         if sources is not None or sol.budget_error < BUDGET_TOLERANCE:
             return dataclasses.replace(sol, iterations=iterations)
@@ -1229,6 +1239,8 @@ def _solve_on(problem, mesh, tol, max_iterations, start):
 
 #: the fewest Chebyshev intervals of a piece
 MIN_PIECE_INTERVALS = 16
+#: the longest mapped piece (units of h): beyond it the points of the exponential map thin out
+MAP_REACH = 0.25
 #: the one domain on which a frictional problem is solved first, to find its kinks, and the residual
 #: it is solved to
 PLACEMENT_INTERVALS = 64
@@ -1284,12 +1296,19 @@ def _kinks(problem: KineticProblem, sol: KineticSolution) -> tuple:
         span = hi - lo
         left = onset(lo) and profile(lo + 1e-3 * span) > frictional.phi_min
         right = onset(hi) and profile(hi - 1e-3 * span) > frictional.phi_min
-        if left and right:
-            points += [0.5 * (lo + hi), hi]
-            maps += ["left", "right"]
-        else:
+        # a mapped piece reaches at most MAP_REACH from its kink (its points thin out away from it):
+        # the rest of the span is a plain piece
+        reach = min(MAP_REACH, 0.5 * span if left and right else span)
+        start, end = (lo + reach if left else lo), (hi - reach if right else hi)
+        if left:
+            points.append(start)
+            maps.append("left")
+        if end - start > 1e-12:
+            points.append(end)
+            maps.append(None)
+        if right:
             points.append(hi)
-            maps.append("left" if left else "right" if right else None)
+            maps.append("right")
     return tuple(points), tuple(maps)
 
 
