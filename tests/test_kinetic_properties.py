@@ -112,17 +112,18 @@ def test_the_inverse_problem_refuses_a_bad_target_by_name(target):
 
 
 @settings(max_examples=12, **SETTINGS)
-@given(phibar=st.floats(0.35, 0.6), width=st.floats(10.0, 40.0), form=st.sampled_from(["openfoam", "coulomb"]),
+@given(phibar=st.floats(0.35, 0.6), width=st.floats(10.0, 40.0), form=st.sampled_from(["openfoam", "coulomb", "schaeffer"]),
        phi_min=st.floats(0.4, 0.55), right=st.booleans())
 def test_frictional_solutions_hold_their_balances_on_every_mesh(phibar, width, form, phi_min, right):
     # the mesh of pieces between the kinks, on random dense channels (equal or unequal walls):
     # an answer balances the weight and the normal stress and sits its breakpoints on the kinks,
     # or the solver refuses in one line
-    from grainflow.closures import JohnsonJacksonFriction, LunSavage
+    from grainflow.closures import JohnsonJacksonFriction, LunSavage, SchaefferFriction
     from grainflow.steady.kinetic import solve_kinetic
 
     grains = Material(density=2500.0, diameter=1e-3, restitution=0.9)
-    frictional = JohnsonJacksonFriction(phi_min=phi_min, viscosity_form=form)
+    frictional = (SchaefferFriction(phi_min=phi_min) if form == "schaeffer"
+                  else JohnsonJacksonFriction(phi_min=phi_min, viscosity_form=form))
     wall_right = JohnsonJacksonWall(specularity=0.2, wall_restitution=0.8) if right else None
     p = KineticProblem(closure("lun", radial=LunSavage(0.63), frictional=frictional), grains, width * 1e-3, phibar,
                        JohnsonJacksonWall(0.5, 0.9), wall_right)
@@ -138,7 +139,11 @@ def test_frictional_solutions_hold_their_balances_on_every_mesh(phibar, width, f
     total = p.closure.pressure(s.solid_fraction, s.granular_temperature * p.gravity * p.channel_width, grains) \
         + p.closure.frictional_pressure(s.solid_fraction)
     assert np.max(np.abs(total / (p.bulk_density * p.gravity * p.channel_width) / s.pressure - 1.0)) < 1e-8
-    # every onset of the frictional pressure the profile crosses is a breakpoint (to 1e-9 of h)
+    # every onset of the frictional pressure the profile crosses is a breakpoint (Johnson–Jackson;
+    # under Schaeffer's 1e24 Pa stress φ hugs φ_min across the plug and the solver may keep the
+    # better of two meshes instead, which the balances above still check)
+    if form == "schaeffer":
+        return
     fine = np.linspace(0.0, 1.0, 4001)
     phi = s.evaluate(fine, "solid_fraction") - phi_min
     for k in np.flatnonzero(np.sign(phi[:-1]) * np.sign(phi[1:]) < 0):
