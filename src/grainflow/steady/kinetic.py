@@ -293,8 +293,9 @@ class _ChebyshevProfile:
 
     A scan on 513 points brackets every crossing and the maximum (two crossings closer than
     1/512 of the width, a feature narrower than the collocation resolves at n ≤ 512, would be
-    missed); Brent's method on the series then places each crossing, and the maximum is
-    refined where the derivative series changes sign.
+    missed); Newton's method from the bracket's secant (Brent's method where a step leaves
+    the bracket) then places each crossing, and the maximum is refined where the derivative
+    series changes sign. One piece of a :class:`_PiecewiseProfile`.
     """
 
     SCAN = np.linspace(0.0, 1.0, 513)
@@ -357,15 +358,6 @@ class _ChebyshevProfile:
         if 0 < k < self.SCAN.size - 1 and slope(lo) > 0 > slope(hi):
             best = max(best, self(brentq(slope, lo, hi, xtol=1e-14, rtol=1e-14)))
         return best
-
-    def width_below(self, level) -> float:
-        """The measure of {y in [0, 1] : profile(y) < level}, from the crossings."""
-        edges = [0.0, *self.crossings(level), 1.0]
-        total = 0.0
-        for a, b in itertools.pairwise(edges):
-            if b > a and self(0.5 * (a + b)) < level:
-                total += b - a
-        return total
 
 
 @lru_cache(maxsize=16)
