@@ -1062,7 +1062,9 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
     problem : KineticProblem
     n_points : int
         Chebyshev intervals n (n + 1 points), in [8, 1024]; with ``refine``, at least those of
-        ``start`` (a start refined to more points says this problem needs them too).
+        ``start`` (a start refined to more points says this problem needs them too). With a
+        frictional closure the profiles have kinks, and n is shared by the pieces of a mesh
+        with a breakpoint on each (at least 16 intervals a piece; ``docs/model.md``).
     tol : float
         Newton stops when every scaled residual is below ``tol`` (rows scaled by the size of
         their own terms), in [1e-15, 1e-3].
@@ -1076,8 +1078,9 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
         of ln h, halving a step that fails. ``False``: one Newton solve from the start.
     refine : bool
         When the profiles are not resolved with ``n_points`` (the discrete energy budget does
-        not close to :data:`BUDGET_TOLERANCE`), double the points (up to 1024), starting from
-        the coarser solution, until it closes. ``False``: refuse an unresolved solution.
+        not close to :data:`BUDGET_TOLERANCE`), double the points (of every piece; up to 1024
+        in all), starting from the coarser solution, until it closes. ``False``: refuse an
+        unresolved solution.
     sources : callable, optional
         Source terms, for manufactured solutions (verification): ``sources(y)`` at the points
         Y returns a dict with any of ``"normal_stress"`` S_p (p + p_f + S_p = P),
