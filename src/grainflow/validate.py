@@ -61,6 +61,12 @@ class Interval:
     def admits_infinity(self) -> bool:
         return self.hi == math.inf and not self.hi_open
 
+    def holds(self, values) -> bool:
+        """Whether every one of an array of values lies in the interval."""
+        above = values > self.lo if self.lo_open else values >= self.lo
+        below = values < self.hi if self.hi_open else values <= self.hi
+        return bool(np.all(above & below))
+
     def __contains__(self, v: float) -> bool:
         above = v > self.lo if self.lo_open else v >= self.lo
         below = v < self.hi if self.hi_open else v <= self.hi
@@ -144,9 +150,7 @@ def suggest(name: str, candidates) -> str:
 def real_array(name: str, value, interval: Interval) -> np.ndarray:
     """An array of real numbers, each in ``interval`` (any shape; booleans and strings refused)."""
     if isinstance(value, np.ndarray) and value.dtype == np.float64:  # the common case, without the message
-        lo_ok = value > interval.lo if interval.lo_open else value >= interval.lo
-        hi_ok = value < interval.hi if interval.hi_open else value <= interval.hi
-        if np.all(lo_ok & hi_ok) and np.all(np.isfinite(value)):
+        if np.all(np.isfinite(value)) and interval.holds(value):
             return value.astype(float)
     allowed = f"real numbers in {interval}"
     if isinstance(value, (str, bytes)):
@@ -167,8 +171,6 @@ def real_array(name: str, value, interval: Interval) -> np.ndarray:
     arr = arr.astype(float)
     if not np.all(np.isfinite(arr)):
         raise InputError(name, allowed, value)
-    lo_ok = arr > interval.lo if interval.lo_open else arr >= interval.lo
-    hi_ok = arr < interval.hi if interval.hi_open else arr <= interval.hi
-    if not np.all(lo_ok & hi_ok):
+    if not interval.holds(arr):
         raise InputError(name, allowed, value)
     return arr

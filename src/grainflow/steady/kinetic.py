@@ -1044,9 +1044,6 @@ def _initial_guess(problem: KineticProblem, sc: _Scaled, y, imat, w):
 #: random close packing of monodisperse disks and spheres (above it a frictionless model is not physical)
 RANDOM_CLOSE_PACKING = {2: 0.84, 3: 0.64}
 
-#: breakpoints are moved onto the kinks until they move less than this (units of h)
-MOVE_TOLERANCE = 1e-12
-
 #: largest relative energy-budget residual of an accepted solution (resolved profiles close it to 1e-13;
 #: 24 points on a 20-grain channel to 1e-7)
 BUDGET_TOLERANCE = 1e-6
@@ -1177,9 +1174,8 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
                     or max(abs(u - v) for u, v in zip(found[0], layout[0])) > MOVE_TOLERANCE):
                 moves += 1
                 previous, layout, before = layout, found, sol
-                # (the first pieces, on the kinks of one domain, are moved again anyway: a looser solve)
-                sol = _solve_on(problem, mesh(), max(tol, 1e-4 if before is placement else MOVE_RESIDUAL),
-                                max_iterations, before)
+                sol = _solve_on(problem, mesh(), max(tol, FIRST_PIECES_RESIDUAL if before is placement
+                                                     else MOVE_RESIDUAL), max_iterations, before)
                 # keep the new mesh unless it is worse by more than noise (a yield stress as stiff as
                 # Schaeffer's, 1e24 Pa, has a round-off floor on small pieces above what one fine domain reaches)
                 if sol is not None and (before is placement
@@ -1240,8 +1236,12 @@ MAP_REACH = 0.25
 #: it is solved to
 PLACEMENT_INTERVALS = 64
 PLACEMENT_TOLERANCE = 1e-6
-#: the residual to which a solve after a move of the breakpoints is taken (the last one: to tol)
+#: the residual to which a solve after a move of the breakpoints is taken (the last one: to tol),
+#: and the first solve on the pieces (its kinks come from one domain and move again)
 MOVE_RESIDUAL = 1e-7
+FIRST_PIECES_RESIDUAL = 1e-4
+#: breakpoints are moved onto the kinks until they move less than this (units of h)
+MOVE_TOLERANCE = 1e-12
 
 
 def _piece_intervals(n: int, pieces: int) -> int:
@@ -1261,8 +1261,8 @@ def _kinks(problem: KineticProblem, sol: KineticSolution) -> tuple:
     levels = [frictional.phi_min]
     if hasattr(frictional, "delta_min"):  # Johnson–Jackson's cap of 1/(φ_max − φ) at 1/δ_min: a kink in p_f'
         levels.append(frictional.phi_max - frictional.delta_min)
-    phi_profile = sol._profile("solid_fraction")
-    found = [y for level in levels for y in phi_profile.crossings(level)]
+    profile = sol._profile("solid_fraction")
+    found = [y for level in levels for y in profile.crossings(level)]
     if kind == "coulomb":
         mesh = sol.mesh
         unit = problem.bulk_density * problem.gravity * problem.channel_width
@@ -1280,7 +1280,6 @@ def _kinks(problem: KineticProblem, sol: KineticSolution) -> tuple:
     # kink (a corner of the model, as in finite elements): the piece there is mapped towards it
     # (measured at φ̄ = 0.55, h = 40 d: 1e-9 in P with 32 intervals on 5 pieces, 3e-6 unmapped);
     # a piece between two onsets facing each other is split in the middle, one map each
-    profile = phi_profile
     onsets = profile.crossings(frictional.phi_min)
 
     def onset(y):
