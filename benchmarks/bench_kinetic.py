@@ -323,7 +323,8 @@ def stages(problem, n, start=None):
             outcome = f"failed: {str(exc)[:70]}"
             raise
         finally:
-            log.append(f"h = {prob.channel_width / prob.material.diameter:5.1f} d, n = {npts:4d}, {form:6s} form, "
+            size = f"n = {npts:4d}" if isinstance(npts, int) else f"n = {npts.n:4d} in {len(npts.breakpoints) - 1} pieces"
+            log.append(f"h = {prob.channel_width / prob.material.diameter:5.1f} d, {size}, {form:6s} form, "
                        f"{'from a start' if began is not None else 'uniform start':14s} {outcome}  "
                        f"{1e3 * (time.perf_counter() - t0):8.1f} ms")
 

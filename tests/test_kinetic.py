@@ -99,7 +99,9 @@ def test_kinetic_closures_converge_spectrally_and_balance(name, unequal):
     d2 = abs(sols[2].pressure / sols[1].pressure - 1)
     assert d1 < 1e-5 and d2 < 1e-10 and d2 < 1e-3 * d1  # geometric: doubling n gains orders of magnitude
     s = sols[-1]
-    assert abs(s.weight - 1) < 1e-12           # the walls carry the weight
+    # the walls carry the weight: exactly in the discrete system, to the mass row's residual (≤ tol = 1e-10
+    # scaled; a last Newton step from 1e-6 leaves ~1e-12 in it)
+    assert abs(s.weight - 1) < 1e-11
     assert abs(budget(s)) < 1e-10              # heating + slip work = dissipation + wall losses
     assert abs(s.mean_flow_velocity - np.trapezoid(s.evaluate(np.linspace(0, 1, 4001), "flow_velocity"),
                                                    np.linspace(0, 1, 4001))) < 1e-6

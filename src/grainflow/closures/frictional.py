@@ -87,6 +87,10 @@ class NoFriction:
     def dpressure_dphi(self, phi):
         return plain(0.0 * np.asarray(_phi(phi)))
 
+    def _pressure_pair(self, phi):
+        """(p_f, dp_f/dφ) at a float array of valid φ, unchecked (the solvers' inner loop)."""
+        return np.zeros(phi.shape), np.zeros(phi.shape)
+
     def viscosity(self, phi, strain_rate):
         return plain(0.0 * np.asarray(_phi(phi)) * np.asarray(_rate(strain_rate)))
 
@@ -170,9 +174,15 @@ class JohnsonJacksonFriction(_Coulomb):
 
     def pressure(self, phi):
         """p_f [Pa]."""
-        phi = np.asarray(_phi(phi), dtype=float)
+        return plain(self._pressure(np.asarray(_phi(phi), dtype=float)))
+
+    def _pressure(self, phi):
         top = np.maximum(phi - self.phi_min, 0.0) ** self.n
-        return plain(self.froude * top / np.maximum(self.phi_max - phi, self.delta_min) ** self.p)
+        return self.froude * top / np.maximum(self.phi_max - phi, self.delta_min) ** self.p
+
+    def _pressure_pair(self, phi):
+        """(p_f, dp_f/dφ) at a float array of valid φ, unchecked (the solvers' inner loop)."""
+        return self._pressure(phi), self._slope(phi)
 
     def dpressure_dphi(self, phi):
         r"""dp_f/dφ [Pa], the derivative of :meth:`pressure` on both sides of the δ_min cap.
@@ -181,12 +191,14 @@ class JohnsonJacksonFriction(_Coulomb):
         Fr [n x^(n−1)(φ_max − φ) + p xⁿ]/(φ_max − φ)^(p+1), x = φ − φ_min; beyond the cap
         OpenFOAM keeps that formula with the capped denominator, here it is Fr n x^(n−1)/δ_min^p.
         """
-        phi = np.asarray(_phi(phi), dtype=float)
+        return plain(self._slope(np.asarray(_phi(phi), dtype=float)))
+
+    def _slope(self, phi):
         x = np.maximum(phi - self.phi_min, 0.0)
         gap = self.phi_max - phi
         free = self.froude * (self.n * x ** (self.n - 1.0) * gap + self.p * x**self.n) / np.where(gap > self.delta_min, gap, 1.0) ** (self.p + 1.0)
         capped = self.froude * self.n * x ** (self.n - 1.0) / self.delta_min**self.p
-        return plain(np.where(gap > self.delta_min, free, capped))
+        return np.where(gap > self.delta_min, free, capped)
 
     def viscosity(self, phi, strain_rate):
         """μ_f [Pa s] (``strain_rate`` = √I_2D [s⁻¹] is used by the Coulomb form only)."""
@@ -261,12 +273,16 @@ class SchaefferFriction(_Coulomb):
         return math.sin(math.radians(self.friction_angle_degrees))
 
     def pressure(self, phi):
-        phi = np.asarray(_phi(phi), dtype=float)
-        return plain(self.coefficient * np.maximum(phi - self.phi_min, 0.0) ** self.exponent)
+        return plain(self._pressure_pair(np.asarray(_phi(phi), dtype=float))[0])
 
     def dpressure_dphi(self, phi):
-        phi = np.asarray(_phi(phi), dtype=float)
-        return plain(self.coefficient * self.exponent * np.maximum(phi - self.phi_min, 0.0) ** (self.exponent - 1.0))
+        return plain(self._pressure_pair(np.asarray(_phi(phi), dtype=float))[1])
+
+    def _pressure_pair(self, phi):
+        """(p_f, dp_f/dφ) at a float array of valid φ, unchecked (the solvers' inner loop)."""
+        x = np.maximum(phi - self.phi_min, 0.0)
+        return (self.coefficient * x**self.exponent,
+                self.coefficient * self.exponent * x ** (self.exponent - 1.0))
 
     def viscosity(self, phi, strain_rate):
         """μ_f = p_f sin ϕ/(2√I_2D) [Pa s] (0 where p_f = 0)."""

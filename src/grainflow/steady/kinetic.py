@@ -869,7 +869,10 @@ class KineticSolution:
 
     def evaluate(self, y, name):
         """A profile at other points (the Chebyshev interpolant on each piece of the mesh)."""
-        return self.mesh.evaluate(getattr(self, name), y)
+        values = getattr(self, name)
+        if np.shape(y) == self.y.shape and np.array_equal(y, self.y):  # its own points: no interpolation
+            return values.copy()
+        return self.mesh.evaluate(values, y)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -979,8 +982,14 @@ class _Scaled:
             out[role] = coef.real * tp
             out[role + "_phi"] = coef.imag / COMPLEX_STEP * tp
             out[role + "_theta"] = power * coef.real * tp / theta  # ∂/∂Θ̂ = n C Θⁿ/Θ̂
-        pf = np.asarray(c.frictional_pressure(phi), dtype=float) / self.stress_unit
-        dpf = np.asarray(c.frictional.dpressure_dphi(phi), dtype=float) / self.stress_unit
+        # the solver's states are valid by construction: the unchecked path of the frictional model
+        # where it has one (a user's own model: its checked methods)
+        pair = getattr(c.frictional, "_pressure_pair", None)
+        if pair is not None:
+            pf, dpf = pair(np.asarray(phi, dtype=float))
+        else:
+            pf, dpf = np.asarray(c.frictional_pressure(phi), dtype=float), np.asarray(c.frictional.dpressure_dphi(phi), dtype=float)
+        pf, dpf = pf / self.stress_unit, dpf / self.stress_unit
         out["frictional"] = pf
         out["frictional_phi"] = dpf
         # the frictional shear stress τ_f = Y sign(γ̇) + μ_f γ̇ (simple shear), in the solver's units
@@ -1142,8 +1151,10 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
             # a frictional problem's first solve only places the kinks (a start's kinks have moved
             # with the problem): on one domain of 64 intervals, to 1e-6 (fewer intervals put them far
             # off, and every move of a breakpoint costs a solve; more cost more)
+            # (one domain: the log form to LOG_FORM_TOLERANCE, from where the linear form below converges)
             sol = _robust(problem, PLACEMENT_INTERVALS if kinked else n, max_iterations, start,
-                          continuation and sources is None, sources, tol=PLACEMENT_TOLERANCE if kinked else 1e-9)
+                          continuation and sources is None, sources,
+                          tol=PLACEMENT_TOLERANCE if kinked else max(tol, LOG_FORM_TOLERANCE))
             polished = kinked  # (the pieces replace it)
         except SolverError as exc:
             if getattr(problem.closure.dufour_model, "dufour_form", None) == "mfix":
@@ -1163,7 +1174,9 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
                 refined = _newton(problem, sol.mesh, tol, min(max_iterations, 20), sol, "linear", sources)
                 sol = dataclasses.replace(refined, iterations=sol.iterations + refined.iterations)
             except SolverError:
-                pass  # the log form's answer, if it passes the check below
+                # the log form's answer, if it passes the check below: solved on to 1e-9 first
+                if sol.residual > max(tol, 1e-9) and not kinked:
+                    sol = _newton(problem, sol.mesh, max(tol, 1e-9), min(max_iterations, 30), sol, "log", sources)
         polished = False
         iterations += sol.iterations
         if kinked and moves < 8:
@@ -1228,6 +1241,9 @@ def _solve_on(problem, mesh, tol, max_iterations, start):
             return None
 
 
+#: the residual to which the log form is solved on one domain before the linear form takes over
+#: (quadratic from there: two iterations to 1e-10; the log form on to 1e-9 costs three)
+LOG_FORM_TOLERANCE = 1e-3
 #: the fewest Chebyshev intervals of a piece
 MIN_PIECE_INTERVALS = 16
 #: the longest mapped piece (units of h): beyond it the points of the exponential map thin out
@@ -1321,29 +1337,65 @@ def _robust(problem, n, max_iterations, start, continuation, sources=None, tol=1
         # from the uniform start Newton either converges in a few tens of iterations or not at
         # all: do not spend the whole allowance before continuing from a narrow channel
         # (in a wide channel the uniform start is far from the answer and the continuation from 10 d
-        # costs about as much as 20 iterations: give the direct attempt 12, and give up after 4 if
-        # the residual is still above 0.1 — measured over Lun, Gidaspow and Garzó–Dufty, h = 15–80 d,
-        # φ̄ = 0.05–0.5: every direct solve that converged within 12 was below 0.1 after 4)
+        # costs about as much as 10 iterations: give the direct attempt 12, and give up after 1 if
+        # the residual is still above 0.85 or after 4 if above 0.1 — measured over Lun, Gidaspow and
+        # Garzó–Dufty, h = 15–80 d, φ̄ = 0.05–0.5: every direct solve that converged within 12 was
+        # below 0.71 after 1 iteration and below 0.1 after 4; most that did not were above 0.85 after 1)
         wide = problem.channel_width > 12.0 * problem.material.diameter
         direct = max_iterations if start is not None or not continuation else min(max_iterations, 12 if wide else 30)
-        give_up = (4, 0.1) if wide and start is None and continuation else None
+        give_up = ((1, 0.85), (4, 0.1)) if wide and start is None and continuation else None
         return _newton(problem, n, tol, direct, start, "log", sources, give_up)
     except SolverError as first:
         if not continuation or start is not None:
             raise
         failure = first
     per_step = min(max_iterations, 25)
+    solved = []  # (ln h, solution) of the continuation so far, all on the same points
 
     def solve_at(p, begin, final):
         # a narrow channel from the uniform start gets 40 iterations; a step from a close start
-        # converges in a few iterations or not at all
-        return _newton(p, n, tol, min(max_iterations, 40) if begin is None else per_step, begin)
+        # converges in a few iterations or not at all. A step on the way is only the next one's
+        # start: solved to STEP_TOLERANCE (the final one to tol), from the secant through the last
+        # two (measured at φ̄ = 0.3, h = 40 d: 22 evaluations of the system instead of 33)
+        at = math.log(p.channel_width)
+        if begin is not None and len(solved) >= 2 and solved[-1][1] is begin:
+            begin = _SecantStart(solved[-2], solved[-1], at)
+        sol = _newton(p, n, tol if final else max(tol, STEP_TOLERANCE),
+                      min(max_iterations, 40) if begin is None else per_step, begin)
+        solved.append((at, sol))
+        return sol
 
     # a budget, so that a problem the continuation cannot reach fails in seconds, not minutes: a
     # step below 1 % of the width is not progress, and 60 steps reach any width a smooth path reaches
     sol, _ = continue_in_width(problem, solve_at, failure, min_step=1e-2, max_steps=60,
                                hint=f" (a band thinner than {n} points resolve, or no steady state there)")
     return sol
+
+
+#: the residual to which the steps of a continuation on the way to the requested width are solved
+STEP_TOLERANCE = 1e-2
+
+
+class _SecantStart:
+    """The start extrapolated in ln h through two solutions on the same points (a continuation's
+    predictor): ln ε and ln Θ̂ linearly, the pressure and the slips in their logarithms (positive)."""
+
+    def __init__(self, first, second, at):
+        (h0, s0), (h1, s1) = first, second
+        f = (at - h1) / (h1 - h0)
+
+        def positive(a, b):
+            return math.exp(math.log(b) + f * (math.log(b) - math.log(a))) if a > 0 and b > 0 else b
+
+        self._pair, self._f = (s0, s1), f
+        self.pressure = positive(s0.pressure, s1.pressure)
+        self.wall_stress = s1.wall_stress + f * (s1.wall_stress - s0.wall_stress)
+        self.wall_slip_velocity = positive(s0.wall_slip_velocity, s1.wall_slip_velocity)
+        self.wall_slip_velocity_right = positive(s0.wall_slip_velocity_right, s1.wall_slip_velocity_right)
+
+    def evaluate(self, y, name):
+        a, b = (s.evaluate(y, name) for s in self._pair)
+        return b + self._f * (b - a)
 
 
 def continue_in_width(problem: KineticProblem, solve_at, failure: SolverError, *, min_step: float = 1e-3,
@@ -1402,7 +1454,9 @@ def continue_in_width(problem: KineticProblem, solve_at, failure: SolverError, *
 def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, start, form: str = "log",
             sources=None, give_up=None):
     """One damped Newton solve of the collocated system on ``n`` Chebyshev intervals or a :class:`_Mesh`
-    (see :func:`solve_kinetic`)."""
+    (see :func:`solve_kinetic`). ``give_up``: pairs (k, r), refuse when the residual after k
+    iterations is above r, or when a line search of the first k backtracks below 1/64 (a direct
+    attempt far from its answer, cheaper to continue than to finish)."""
     mesh = n if isinstance(n, _Mesh) else _mesh((0.0, 1.0), n)
     y, dmat, imat, w, d2mat = mesh.y, mesh.dmat, mesh.imat, mesh.w, mesh.d2mat
     joints = mesh.joints
@@ -1673,7 +1727,7 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
             if norm < 100.0 * tol:  # at the round-off floor of a fine mesh, near tol: converged
                 break
             raise SolverError(f"the linear form stagnated at a scaled residual {norm:.2e} after {it} iterations")
-        if give_up is not None and it == give_up[0] and norm > give_up[1]:
+        if give_up is not None and any(it == k and norm > limit for k, limit in give_up):
             raise SolverError(f"the kinetic solver's residual is still {norm:.2e} after {it} Newton iterations "
                               "from the uniform start")
         if it >= max_iterations:
@@ -1717,7 +1771,7 @@ def _newton(problem: KineticProblem, n: int, tol: float, max_iterations: int, st
             if lam < 1e-12:
                 raise SolverError(f"the kinetic solver's line search failed after {it} Newton iterations "
                                   f"(largest scaled residual {norm:.2e})")
-            if give_up is not None and it <= give_up[0] and lam < 1.0 / 64:
+            if give_up is not None and it <= give_up[-1][0] and lam < 1.0 / 64:
                 # a direct attempt whose first steps need deep backtracking is far from the answer
                 raise SolverError(f"the kinetic solver's line search backtracked below 1/64 in Newton iteration "
                                   f"{it} from the uniform start (largest scaled residual {norm:.2e})")
