@@ -162,13 +162,15 @@ def test_breakpoints_sit_on_the_kinks():
         s = solve_kinetic(dense(frictional, 0.5))
         b = np.asarray(s.breakpoints)
         onset = s.evaluate(b, "solid_fraction") - frictional.phi_min
-        assert np.sum(np.abs(onset) < 1e-11) == 2  # both onsets, to round-off
+        # both onsets: the moves stop once a kink moves less than 1e-4 h (the next move is ~1 % of
+        # the last, and a kink misplaced by δ changes the solution by ~0.03 δ²), so to ~1e-8 in φ
+        assert np.sum(np.abs(onset) < 1e-7) == 2
         if frictional.viscosity_form == "coulomb":
             p = s.problem
             unit = p.bulk_density * p.gravity * p.channel_width
             excess = (np.abs(s.evaluate(b, "shear_stress"))
                       - frictional.sin_friction * p.closure.frictional_pressure(s.evaluate(b, "solid_fraction")) / unit)
-            assert np.sum(np.abs(excess) < 1e-11) == 2  # both yield surfaces
+            assert np.sum(np.abs(excess) < 1e-7) == 2  # both yield surfaces
 
 
 def test_the_eliminated_newton_step_is_the_full_one(linear):

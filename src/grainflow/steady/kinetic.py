@@ -302,10 +302,10 @@ class _ChebyshevProfile:
 
     def __init__(self, coef):
         self.coef = np.asarray(coef, dtype=float)
-        self.scan = _cheb.chebval(2.0 * self.SCAN - 1.0, self.coef)
+        self.scan = _scan_basis(self.coef.size) @ self.coef
 
     def __call__(self, y):
-        return float(_cheb.chebval(2.0 * y - 1.0, self.coef))
+        return _clenshaw(2.0 * y - 1.0, self.coef.tolist())
 
     def crossings(self, level) -> list:
         """The points in [0, 1] where the profile crosses ``level``, ascending."""
@@ -326,12 +326,13 @@ class _ChebyshevProfile:
         evaluations where Brent's method takes tens; None if a step leaves the bracket."""
         d = self.__dict__.get("_slope")
         if d is None:
-            d = self.__dict__["_slope"] = _cheb.chebder(self.coef)
+            d = self.__dict__["_slope"] = (self.coef.tolist(), _cheb.chebder(self.coef).tolist())
+        coef, d = d
         t = a - fa * (b - a) / (fb - fa)
         for _ in range(6):
             x = 2.0 * t - 1.0
-            value = float(_cheb.chebval(x, self.coef)) - level
-            slope = 2.0 * float(_cheb.chebval(x, d))
+            value = _clenshaw(x, coef) - level
+            slope = 2.0 * _clenshaw(x, d)
             if value == 0.0:
                 return t
             if slope == 0.0:
@@ -358,6 +359,23 @@ class _ChebyshevProfile:
         if 0 < k < self.SCAN.size - 1 and slope(lo) > 0 > slope(hi):
             best = max(best, self(brentq(slope, lo, hi, xtol=1e-14, rtol=1e-14)))
         return best
+
+
+@lru_cache(maxsize=64)
+def _scan_basis(size: int):
+    """T_k(2Y − 1) at the scan points of :class:`_ChebyshevProfile`, k < size (the scan as one product)."""
+    out = _cheb.chebvander(2.0 * _ChebyshevProfile.SCAN - 1.0, size - 1)
+    out.flags.writeable = False
+    return out
+
+
+def _clenshaw(x: float, coef: list) -> float:
+    """Σ c_k T_k(x) at one point by Clenshaw's recurrence, in floats (a tenth of chebval's time on a scalar)."""
+    b1 = b2 = 0.0
+    x2 = 2.0 * x
+    for c in reversed(coef[1:]):
+        b1, b2 = c + x2 * b1 - b2, b1
+    return coef[0] + x * b1 - b2
 
 
 @lru_cache(maxsize=16)
@@ -1183,12 +1201,19 @@ def solve_kinetic(problem: KineticProblem, n_points: int = 64, tol: float = 1e-1
             # move the breakpoints onto the kinks of this solution: each move places them to the
             # accuracy of the last solution (solved to 1e-7 only: the last one is polished below)
             found = _kinks(problem, sol)
-            if (found[1] != layout[1] or len(found[0]) != len(layout[0]) or not _same_mesh(sol.mesh, mesh())
-                    or max(abs(u - v) for u, v in zip(found[0], layout[0])) > MOVE_TOLERANCE):
+            same = found[1] == layout[1] and len(found[0]) == len(layout[0]) and _same_mesh(sol.mesh, mesh())
+            shift = max(abs(u - v) for u, v in zip(found[0], layout[0])) if same else math.inf
+            if shift > MOVE_TOLERANCE:
                 moves += 1
                 previous, layout, before = layout, found, sol
-                sol = _solve_on(problem, mesh(), max(tol, FIRST_PIECES_RESIDUAL if before is placement
-                                                     else MOVE_RESIDUAL), max_iterations, before)
+                # a small move is the last: misplacing a kink by δ changes the solution by about
+                # 0.03 δ² (measured at φ̄ = 0.55, h = 40 d: 3e-8 at δ = 1e-3, below the resolution's
+                # 2e-9 at 1e-4), and the next move is about 1 % of this one: solved to tol, it ends the moves
+                last_move = before is not placement and shift < LAST_MOVE
+                sol = _solve_on(problem, mesh(), tol if last_move else max(
+                    tol, FIRST_PIECES_RESIDUAL if before is placement else MOVE_RESIDUAL), max_iterations, before)
+                if sol is not None and last_move and sol.residual <= tol:
+                    moves = 8
                 # keep the new mesh unless it is worse by more than noise (a yield stress as stiff as
                 # Schaeffer's, 1e24 Pa, has a round-off floor on small pieces above what one fine domain reaches)
                 if sol is not None and (before is placement
@@ -1256,8 +1281,10 @@ PLACEMENT_TOLERANCE = 1e-6
 #: and the first solve on the pieces (its kinks come from one domain and move again)
 MOVE_RESIDUAL = 1e-7
 FIRST_PIECES_RESIDUAL = 1e-4
-#: breakpoints are moved onto the kinks until they move less than this (units of h)
+#: breakpoints are moved onto the kinks until they move less than this (units of h); a move below
+#: LAST_MOVE is solved to tol and is the last
 MOVE_TOLERANCE = 1e-12
+LAST_MOVE = 1e-4
 
 
 def _piece_intervals(n: int, pieces: int) -> int:
