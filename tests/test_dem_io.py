@@ -128,11 +128,20 @@ def test_input_script_segments_and_options():
 
 
 def test_schedule_is_whole_multiples():
-    ch, num = _channel(), DemNumerics(sample_interval=0.03, block_time=7.0, segment=20.0)
+    ch, num = _channel(), DemNumerics(sample_interval=0.03, block_time=7.0, segment=21.0)
     s = Schedule.of(ch, num)
     assert s.series_steps % s.sample_steps == 0 and s.block_steps % s.series_steps == 0
     assert s.segment_steps % s.block_steps == 0
+    assert s.segment_steps // s.block_steps == 3  # the segment asked for, as whole blocks
+    assert s.segment_steps * s.dt == pytest.approx(21.0, rel=0.05)  # (a block is whole series intervals)
     assert s.dt == pytest.approx(contact_time(ch.stiffness, 0.5, restitution_damping(0.9, ch.stiffness, 0.5)) / 50)
+
+
+def test_a_segment_that_is_not_whole_blocks_is_refused():
+    # 25 with blocks of 10 used to run 20 (round(2.5) = 2): refused, naming the parameter
+    with pytest.raises(InputError, match="segment.*whole multiple of block_time = 10"):
+        DemNumerics(segment=25.0, block_time=10.0)
+    assert DemNumerics().segment == 20.0 and DemNumerics(segment=30.0).segment == 30.0
 
 
 _CHUNK = """# Chunk-averaged data for fix profile and group flow

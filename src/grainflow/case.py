@@ -269,7 +269,7 @@ SCHEMA = {
         "initial_temperature": (_DEM["initial_temperature"], "hot start: granular temperature per component, units g d"),
         "seed": (_DEM["seed"], "random seed of the start"),
         "t_max": (_DEM["t_max"], "longest development time before the run is called unsteady, units sqrt(d/g)"),
-        "segment": (_DEM["segment"], "simulated time between restart files and steady-state checks, units sqrt(d/g)"),
+        "segment": (_DEM["segment"], "simulated time between restart files and steady-state checks, a whole number of block_time, units sqrt(d/g)"),
         "window": (_DEM["window"], "steady-state window, units sqrt(d/g)"),
         "drift_tolerance": (_DEM["drift_tolerance"], "steady: mean velocity drifts less than this fraction over the window"),
         "balance_tolerance": (_DEM["balance_tolerance"], "steady: wall shear force = weight within this fraction over the window"),

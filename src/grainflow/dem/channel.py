@@ -184,7 +184,8 @@ class DemNumerics:
     t_max : float
         Longest simulated time before an unsteady run is given up (√(d/g)).
     segment : float
-        Simulated time per LAMMPS run between restart files and checks (√(d/g)).
+        Simulated time per LAMMPS run between restart files and checks (√(d/g)), a whole
+        number of averaging blocks (``block_time``).
     window : float
         Steady-state window (√(d/g)): the drifts are measured over the last window.
     drift_tolerance : float
@@ -208,7 +209,7 @@ class DemNumerics:
     initial_temperature: float = 1.0
     seed: int = 1
     t_max: float = 2000.0
-    segment: float = 25.0
+    segment: float = 20.0
     window: float = 100.0
     drift_tolerance: float = 0.03
     balance_tolerance: float = 0.05
@@ -232,6 +233,12 @@ class DemNumerics:
             set_(name, _number(name, getattr(self, name), "in (0, 1)", lambda v: 0 < v < 1))
         if self.block_time > self.average_time:
             raise InputError("block_time", f"at most average_time = {self.average_time:g}", self.block_time)
+        blocks = self.segment / self.block_time
+        # a segment is run as whole blocks (an averaging block does not straddle two LAMMPS runs):
+        # refuse a length that would be rounded (25 with blocks of 10 ran 20)
+        if blocks < 1.0 - 1e-9 or abs(blocks - round(blocks)) > 1e-9 * blocks:
+            raise InputError("segment", f"a whole multiple of block_time = {self.block_time:g} (units sqrt(d/g))",
+                             self.segment)
         if self.sample_interval > self.block_time:
             raise InputError("sample_interval", f"at most block_time = {self.block_time:g}", self.sample_interval)
         if self.bin_width > 5:
