@@ -102,6 +102,50 @@ def block_statistics(values: np.ndarray, weights: np.ndarray | None = None):
     return mean, err
 
 
+def blocking_error(values, min_blocks: int = 8):
+    r"""Standard error of the mean of a time-correlated series, by blocking (Flyvbjerg & Petersen 1989).
+
+    The series (axis 0: time, equally spaced; further axes, e.g. bins, independently) is
+    averaged in pairs again and again; at each level k (blocks of :math:`2^k` values, at least
+    ``min_blocks`` of them) the naive standard error :math:`\mathrm{SE}_k = s_k/\sqrt{n_k}`
+    of the :math:`n_k` block means is computed. Correlation makes the naive error of short
+    blocks too small; it grows with the block length until the blocks are longer than the
+    correlation time, then stays (the plateau). The level used is the first past the
+    correlation time by the criterion of Lee, Needs & Drummond (2011, Phys. Rev. E 83,
+    066706): :math:`2^{3k} > 2N(\mathrm{SE}_k/\mathrm{SE}_0)^4`, N the number of values.
+
+    Returns
+    -------
+    dict
+        ``error`` (the standard error at that level; an array over the trailing axes, or a
+        float), ``converged`` (the criterion was met at a level with at least ``min_blocks``
+        blocks; where it was not, ``error`` is the coarsest level's, a lower bound), ``blocks``
+        (blocks at the level used) and ``levels`` (list of (blocks, naive error)).
+    """
+    x = np.asarray(values, dtype=float)
+    size = x.shape[0]
+    if size < min_blocks:
+        raise ValueError(f"blocking needs at least min_blocks = {min_blocks} values, got {size}")
+    levels = []
+    while x.shape[0] >= min_blocks:
+        n = x.shape[0]
+        levels.append((n, x.std(axis=0, ddof=1) / math.sqrt(n)))
+        x = x[: n - n % 2]  # an odd last value has no partner at the next level
+        x = 0.5 * (x[0::2] + x[1::2])
+    errors = np.array([e for _, e in levels])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(errors[0] > 0, errors / np.where(errors[0] > 0, errors[0], 1.0), 1.0)
+    k = np.arange(len(levels)).reshape((-1,) + (1,) * (errors.ndim - 1))
+    met = 2.0 ** (3 * k) > 2.0 * size * ratio**4
+    converged = met.any(axis=0)
+    level = np.where(converged, met.argmax(axis=0), len(levels) - 1)
+    best = np.take_along_axis(errors, level[None, ...], axis=0)[0] if errors.ndim > 1 else errors[int(level)]
+    used = np.array([n for n, _ in levels])[level]
+    plain = np.ndim(best) == 0
+    return {"error": float(best) if plain else best, "converged": bool(converged) if plain else converged,
+            "blocks": int(used) if plain else used, "levels": levels}
+
+
 def block_profiles(profile: dict, dimension: int, bin_volume: float, grain_volume: float) -> dict:
     """Profiles with errors from parsed fix ave/chunk blocks (module docstring).
 
