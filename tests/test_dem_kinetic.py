@@ -62,4 +62,32 @@ def test_every_closure_gets_a_row_or_says_why_not():
             assert set(rows[name]) == set(ROW_COLUMNS) and all(math.isfinite(v) for v in rows[name].values())
         else:
             assert rows[name].startswith("does not apply")
-    assert math.isnan(rows["DEM"]["width_mean_velocity"]) and rows["DEM"]["mass_mean_velocity"] == 2.5
+    # the DEM's two averages, named: its width mean from the profile (U = Y: 1/2), its grain-weighted scalar
+    assert rows["DEM"]["width_mean_velocity"] == pytest.approx(0.5) and rows["DEM"]["mass_mean_velocity"] == 2.5
+
+
+def test_the_haff_table_compares_each_average_with_its_own():
+    # the DEM's mean velocity is grain-weighted; the model's scalar is a width mean: each table
+    # names both and compares like with like
+    from grainflow import ChannelProblem
+    from grainflow.density import DensityLaw
+    from grainflow.dem.analysis import width_mean
+    from grainflow.dem.compare import TABLE_COLUMNS, _row
+    from grainflow.solution import solve_steady
+
+    assert "mean_velocity" not in TABLE_COLUMNS
+    problem = ChannelProblem(gamma=0.1, delta=0.02, free_space=0.1, wall_restitution=0.9)
+    row = _row(problem, 2)
+    sol = solve_steady(problem)
+    assert row["width_mean_velocity"] == pytest.approx(sol.scalars["mean_flow_velocity"], rel=1e-12)
+    y = np.linspace(0.0, 1.0, 20001)
+    e = sol.evaluate(y)
+    nu = DensityLaw(2).solid_fraction(e["gap"] / problem.delta)
+    mass = np.trapezoid(nu * e["flow_velocity"], y) / np.trapezoid(nu, y)
+    assert row["mass_mean_velocity"] == pytest.approx(mass, rel=1e-5)
+    assert row["mass_mean_velocity"] > row["width_mean_velocity"]  # the grains crowd in the fast core
+    # the DEM's width mean: bins tile the width, so their mean is the midpoint rule (U = Y²: 1/3 − 1/(12 N²))
+    n = 40
+    centres = (np.arange(n) + 0.5) / n
+    assert width_mean(np.r_[-0.5 / n, centres, 1 + 0.5 / n], np.r_[9.0, centres**2, 9.0]) == pytest.approx(
+        1 / 3 - 1 / (12 * n**2), rel=1e-12)

@@ -179,6 +179,18 @@ def block_profiles(profile: dict, dimension: int, bin_volume: float, grain_volum
     return out
 
 
+def width_mean(y, u) -> float:
+    """The width mean (1/h)∫U dY of a DEM profile: the mean of U over the bins between the walls'
+    centre lines (whole bins span them, so the bins' mean is the integral; the grain-weighted
+    mean ∫φU/∫φ is the run's scalar ``mean_velocity``). A bin no grain visited takes its
+    neighbours' interpolation."""
+    y, u = np.asarray(y, float), np.asarray(u, float)
+    inside = (y >= -1e-9) & (y <= 1 + 1e-9)
+    y, u = y[inside], u[inside]
+    ok = np.isfinite(u)
+    return float(np.mean(np.interp(y, y[ok], u[ok]))) if ok.any() else math.nan
+
+
 def band_and_plug(y: np.ndarray, u: np.ndarray, v: np.ndarray, plug_threshold: float):
     """Shear-band thickness (from Y = 0, where U − U(0) first reaches 99 % of its maximum, linearly
     interpolated), plug fraction (share of the width where V < plug_threshold · max V) and the

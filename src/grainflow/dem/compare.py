@@ -32,12 +32,12 @@ from ..errors import InputError, SolverError
 from ..fitting import FITTABLE, FitResult, ProfileData, fit_constants
 from ..problem import ChannelProblem
 from ..solution import solve_steady
-from .analysis import band_and_plug
+from .analysis import band_and_plug, width_mean
 from .channel import DEFAULT_FIT
 from .run import PLUG_THRESHOLD, DemResult
 
 TABLE_COLUMNS = ("shear_band_thickness_grains", "plug_fraction", "slip_velocity", "centre_velocity",
-                 "mean_velocity", "wall_pressure")
+                 "width_mean_velocity", "mass_mean_velocity", "wall_pressure")
 
 
 def _model_profiles(problem: ChannelProblem, y, dimension):
@@ -53,7 +53,10 @@ def _row(problem: ChannelProblem, dimension) -> dict:
     m = _model_profiles(problem, yy, dimension)
     row = band_and_plug(yy, m["flow_velocity"], m["thermal_velocity"], PLUG_THRESHOLD)
     row["shear_band_thickness_grains"] = row["shear_band_thickness"] / problem.delta
-    row["mean_velocity"] = m["solution"].scalars["mean_flow_velocity"]
+    # both averages, each compared with the DEM's own: (1/h)∫u dy and the grain-weighted ∫φu/∫φ
+    row["width_mean_velocity"] = m["solution"].scalars["mean_flow_velocity"]
+    row["mass_mean_velocity"] = float(np.trapezoid(m["solid_fraction"] * m["flow_velocity"], yy)
+                                      / np.trapezoid(m["solid_fraction"], yy))
     row["wall_pressure"] = m["solution"].scalars["pressure"]
     return row
 
@@ -161,8 +164,8 @@ class Comparison:
         return "\n".join(lines)
 
     def table_markdown(self) -> str:
-        head = "| | band (d) | plug fraction | slip U(0) | centre U(1/2) | mean U | wall P |"
-        lines = [head, "|---|---|---|---|---|---|---|"]
+        head = "| | band (d) | plug fraction | slip U(0) | centre U(1/2) | width mean U | grain-weighted mean U | wall P |"
+        lines = [head, "|---|---|---|---|---|---|---|---|"]
         for name, row in self.rows.items():
             lines.append(f"| {name} | " + " | ".join(f"{row[c]:.3g}" for c in TABLE_COLUMNS) + " |")
         return "\n".join(lines)
@@ -210,8 +213,9 @@ def compare(result: DemResult, problem: ChannelProblem, fit_names=DEFAULT_FIT) -
         if n not in FITTABLE:
             raise InputError("dem.fit", "names among " + ", ".join(FITTABLE), n)
     s = result.scalars
-    rows = {"DEM": {c: s[c] for c in TABLE_COLUMNS if c != "mean_velocity"}}
-    rows["DEM"]["mean_velocity"] = s["mean_velocity_h"]
+    rows = {"DEM": {c: s[c] for c in TABLE_COLUMNS if c not in ("width_mean_velocity", "mass_mean_velocity")}}
+    rows["DEM"]["width_mean_velocity"] = width_mean(result.profiles["Y"], result.profiles["flow_velocity"])
+    rows["DEM"]["mass_mean_velocity"] = s["mean_velocity_h"]
     rows["model (case constants)"] = _row(problem, result.channel.dimension)
     fit, err = None, None
     if fit_names:

@@ -24,7 +24,7 @@ import numpy as np
 from ..closures import JohnsonJacksonWall, Material, available, closure
 from ..errors import InputError, SolverError
 from ..steady.kinetic import KineticProblem, solve_kinetic
-from .analysis import band_and_plug
+from .analysis import band_and_plug, width_mean
 from .channel import DemChannel
 from .run import PLUG_THRESHOLD, DemResult
 
@@ -87,7 +87,7 @@ def dem_row(result: DemResult) -> dict:
     y, v, nu = p["Y"][inside], p["thermal_velocity"][inside], p["solid_fraction"][inside]
     return {"shear_band_thickness_grains": s["shear_band_thickness_grains"], "plug_fraction": s["plug_fraction"],
             "slip_velocity": s["slip_velocity"], "centre_velocity": s["centre_velocity"],
-            "mass_mean_velocity": s["mean_velocity_h"], "width_mean_velocity": math.nan,
+            "mass_mean_velocity": s["mean_velocity_h"], "width_mean_velocity": width_mean(p["Y"], p["flow_velocity"]),
             "wall_pressure": s["wall_pressure"], "wall_thermal_velocity": float(v[0]),
             "centre_solid_fraction": float(np.interp(0.5, y, nu))}
 
