@@ -13,9 +13,10 @@ from .common import Command, Parser, out_folder
 
 def _add_dem(dm):
     """Add the arguments of ``grainflow dem``."""
-    dm.add_argument("items", nargs="*", metavar="CASE.toml | section.key=value",
-                    help="case files (several run side by side) and overrides applied to every case, "
-                         "e.g. dem.dimension=3 wall.restitution=0.8")
+    dm.add_argument("items", nargs="*", metavar="CASE.toml | CAMPAIGN.toml | section.key=value",
+                    help="case files (several run side by side), or one campaign file (a [campaign] table and "
+                         "its runs: the runs side by side, then the data set campaign.nc, runs.csv, README.md), "
+                         "and overrides applied to every case, e.g. dem.dimension=3 wall.restitution=0.8")
     dm.add_argument("--out", metavar="DIR", help="output folder (default: dem.out; with several cases DIR/<case name>)")
     dm.add_argument("--np", dest="np", metavar="N", help="MPI ranks per run (default: dem.np, 1)")
     dm.add_argument("--jobs", metavar="J", help="cases at once (default: one per core, at most the number of cases)")
@@ -33,10 +34,38 @@ def _cmd_dem(args) -> int:
         print("grainflow dem: error: give a case file (e.g. examples/dem/ci.toml, about 10 s; "
               "write one with grainflow init); a run takes minutes to hours", file=sys.stderr)
         return 2
+    from ..dem.campaign import is_campaign
+
+    if any(is_campaign(f) for f in files):
+        if len(files) > 1:
+            raise InputError("case", "one campaign file, or case files (not both)", files)
+        return _run_campaign(args, files[0])
     cases = _load_cases(args, files)
     outs = _out_folders(args, cases, files)
     results = run_dem_cases(cases, outs, jobs=_jobs(args, cases), progress=args.progress, overwrite=args.overwrite)
     return _print_results(outs, results)
+
+
+def _run_campaign(args, path) -> int:
+    """Run a campaign file's runs side by side into --out (default: the campaign's name), then its data set."""
+    from ..dem.campaign import Campaign, write_dataset
+    from ..dem.cases import run_dem_cases
+
+    overrides = [x for x in args.items if "=" in x]
+    if args.np is not None:
+        overrides.append(f"dem.np={validate.integer('np', args.np, 1, 4096)}")
+    campaign = Campaign.load(path, overrides)
+    out = Path(args.out or campaign.name)
+    out_folder(out)
+    outs = [out / n for n in campaign.names]
+    for o in outs:
+        out_folder(o)
+    cases = [c for _, c, _ in campaign.runs]
+    results = run_dem_cases(cases, outs, jobs=_jobs(args, cases), progress=args.progress, overwrite=args.overwrite)
+    status = _print_results(outs, results)
+    write_dataset(campaign, out, results)
+    print(f"wrote {out}/ (campaign.nc, runs.csv, README.md; one folder per run)")
+    return status
 
 
 def _usage():

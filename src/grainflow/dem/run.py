@@ -274,6 +274,7 @@ class DemRun:
                 m, e = analysis.block_statistics(block_means(series[key][avg]))
                 scalars[key], scalars[key + "_err"] = float(m), float(e)
             scalars["mean_velocity_h"] = scalars["mean_velocity"] / math.sqrt(h)
+            scalars["mean_velocity_h_err"] = scalars["mean_velocity_err"] / math.sqrt(h)
             scalars["wall_pressure"] = scalars["wall_pressure"] / (rho_bar * h)
             scalars["wall_pressure_err"] = scalars["wall_pressure_err"] / (rho_bar * h)
             # drift across the averaging, with its error from the scatter of the block means about the line:
