@@ -18,8 +18,12 @@ Steady state (:func:`classify`), judged on the last ``window`` of the time serie
 Profiles: each averaging block (``block_time`` long) gives per bin the mean count ⟨n⟩ and the
 number-weighted means of v_i and v_i² over the block's samples. Per block, the temperature
 components are :math:`T_{ii} = \langle v_i^2\rangle - \langle v_i\rangle^2`; the reported value is
-the count-weighted mean over blocks and its error the standard error of the block values
-(standard deviation / √(blocks − 1)).
+the count-weighted mean over blocks. Errors allow for the correlation in time: the block
+values are not independent when the flow remembers longer than a block (two seeds of a
+40-d channel differed by up to 4 standard errors of 10-τ blocks), so the error is found by
+blocking them further (:func:`blocking_error`, at least 8 blocks; with fewer, the plain
+standard error of the blocks, an underestimate). The scalars' errors (load, mean velocity,
+wall pressure) come the same way from their series.
 """
 
 from __future__ import annotations
@@ -86,8 +90,13 @@ def classify(time, mean_velocity, wall_force, fluctuation_energy, weight, *, win
     return "developing", diag
 
 
-def block_statistics(values: np.ndarray, weights: np.ndarray | None = None):
-    """Mean over blocks (axis 0; weighted if ``weights``) and the standard error of the block values."""
+def block_statistics(values: np.ndarray, weights: np.ndarray | None = None, *, correlated: bool = False):
+    """Mean over blocks (axis 0; weighted if ``weights``) and its standard error.
+
+    The error is that of the block values (standard deviation/√blocks); with ``correlated``,
+    blocks that are not independent (shorter than the correlation time) are allowed for by
+    :func:`blocking_error` over them (at least 8 blocks; fewer: the plain error).
+    """
     values = np.asarray(values, float)
     nb = values.shape[0]
     if weights is None:
@@ -98,6 +107,8 @@ def block_statistics(values: np.ndarray, weights: np.ndarray | None = None):
         mean = np.where(tot > 0, (w * values).sum(axis=0) / np.where(tot > 0, tot, 1), np.nan)
     if nb < 2:
         return mean, np.full_like(mean, np.nan)
+    if correlated and nb >= 8:
+        return mean, blocking_error(values)["error"]
     err = values.std(axis=0, ddof=1) / math.sqrt(nb)
     return mean, err
 
@@ -155,22 +166,23 @@ def block_profiles(profile: dict, dimension: int, bin_volume: float, grain_volum
     comps = ("x", "y") if dimension == 2 else ("x", "y", "z")
     n = profile["count"]
     out = {}
-    out["count"], out["count_err"] = block_statistics(n)
+    stats = lambda v, w=None: block_statistics(v, w, correlated=True)  # noqa: E731
+    out["count"], out["count_err"] = stats(n)
     nu = n * grain_volume / bin_volume
-    out["solid_fraction"], out["solid_fraction_err"] = block_statistics(nu)
+    out["solid_fraction"], out["solid_fraction_err"] = stats(nu)
     temps = {}
     for c in comps:
         v = profile[f"v{c}"]
-        out[f"velocity_{c}"], out[f"velocity_{c}_err"] = block_statistics(np.where(n > 0, v, 0.0), n)
+        out[f"velocity_{c}"], out[f"velocity_{c}_err"] = stats(np.where(n > 0, v, 0.0), n)
         temps[c] = np.where(n > 0, np.maximum(profile[f"v_v{c}{c}"] - v**2, 0.0), 0.0)
-        out[f"temperature_{c}{c}"], out[f"temperature_{c}{c}_err"] = block_statistics(temps[c], n)
+        out[f"temperature_{c}{c}"], out[f"temperature_{c}{c}_err"] = stats(temps[c], n)
     # derived per block, then averaged: the rms fluctuation speed (the model's v-bar) and T_xx/T_yy
     speed = np.sqrt(sum(temps.values()))
-    out["thermal_speed"], out["thermal_speed_err"] = block_statistics(speed, n)
+    out["thermal_speed"], out["thermal_speed_err"] = stats(speed, n)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(temps["y"] > 0, temps["x"] / np.where(temps["y"] > 0, temps["y"], 1.0), np.nan)
     ok = np.isfinite(ratio).all(axis=0)
-    out["anisotropy"], out["anisotropy_err"] = block_statistics(np.where(np.isfinite(ratio), ratio, 0.0), n)
+    out["anisotropy"], out["anisotropy_err"] = stats(np.where(np.isfinite(ratio), ratio, 0.0), n)
     out["anisotropy"] = np.where(ok, out["anisotropy"], np.nan)
     empty = n.sum(axis=0) == 0
     for k in out:

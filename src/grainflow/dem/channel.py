@@ -196,7 +196,9 @@ class DemNumerics:
     average_time : float
         Simulated time of the averaging run after the steady state is found (√(d/g)).
     block_time : float
-        Length of one averaging block (√(d/g)); error bars are the standard error over blocks.
+        Length of one averaging block (√(d/g)); error bars come from blocking the blocks further
+        until they are longer than the correlation time
+        (:func:`grainflow.dem.analysis.blocking_error`).
     sample_interval : float
         Time between samples within a block (√(d/g)).
     bin_width : float

@@ -271,8 +271,17 @@ class DemRun:
                 return x[: nblk * per_block].reshape(nblk, per_block).mean(axis=1)
 
             for key in ("load", "mean_velocity", "wall_pressure"):
-                m, e = analysis.block_statistics(block_means(series[key][avg]))
-                scalars[key], scalars[key + "_err"] = float(m), float(e)
+                # the error by blocking the series itself (its correlation time is tens of τ: blocks of
+                # one block_time are not independent)
+                values = series[key][avg][: nblk * per_block]
+                scalars[key] = float(values.mean())
+                if values.size >= 8:
+                    err = analysis.blocking_error(values)
+                    scalars[key + "_err"] = err["error"]
+                    scalars[key + "_err_converged"] = int(err["converged"])
+                else:
+                    scalars[key + "_err"] = float(analysis.block_statistics(block_means(series[key][avg]))[1])
+                    scalars[key + "_err_converged"] = 0
             scalars["mean_velocity_h"] = scalars["mean_velocity"] / math.sqrt(h)
             scalars["mean_velocity_h_err"] = scalars["mean_velocity_err"] / math.sqrt(h)
             scalars["wall_pressure"] = scalars["wall_pressure"] / (rho_bar * h)
