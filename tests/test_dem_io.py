@@ -239,10 +239,35 @@ def test_band_and_plug_match_the_solution_definitions(gamma, delta):
     sol = solve(gamma=gamma, delta=delta, free_space=0.1, wall_restitution=0.7)
     y = np.linspace(0, 1, 20001)
     e = sol.evaluate(y)
-    got = analysis.band_and_plug(y, e["flow_velocity"], e["thermal_velocity"], 0.01)
+    got = analysis.band_and_plug(y, e["flow_velocity"])
     assert got["shear_band_thickness"] == pytest.approx(sol.scalars["shear_band_thickness"], abs=2e-4)
-    assert got["plug_fraction"] == pytest.approx(sol.scalars["plug_fraction"], abs=1e-3)
     assert got["centre_velocity"] == pytest.approx(e["flow_velocity"][10000], rel=1e-12)
+    # the rigid core: where |U'| < 10 % of its mean, here by finite differences on the fine grid
+    rate = np.abs(np.gradient(e["flow_velocity"], y))
+    assert got["plug_fraction"] == pytest.approx(np.mean(rate < analysis.PLUG_SHEAR * rate.mean()), abs=2e-3)
+    assert got["plug_fraction_err"] == 0.0  # a profile without errors
+
+
+def test_the_rigid_core_is_stable_where_a_level_of_v_is_not():
+    # a crystalline core whose grains still rattle: V at the centre is 10.2 % of its maximum (the
+    # old rule, V < 10 %, gave no plug); the core does not shear: the rigid-core fraction finds it,
+    # and its error (a parametric bootstrap) is about the spread over noise realisations
+    bins = (np.arange(40) + 0.5) / 40
+    core = 0.095  # half-width (units of h): 7.6 d of 40
+    def profile(y):
+        return np.where(np.abs(y - 0.5) < core, 1.0, 1.0 - ((np.abs(y - 0.5) - core) / (0.5 - core)) ** 2)
+    exact = analysis.plug_fraction(np.linspace(0, 1, 4001), profile(np.linspace(0, 1, 4001)))[0]
+    assert exact == pytest.approx(2 * core, abs=0.04)  # (and the slowest part of the shoulders)
+    rng = np.random.default_rng(5)
+    found = []
+    for _ in range(30):
+        err = np.full(40, 0.003)
+        found.append(analysis.plug_fraction(bins, profile(bins) + err * rng.standard_normal(40), err, draws=60))
+    value, error = np.array(found).T
+    assert abs(value.mean() - exact) < 0.03
+    assert 0.5 < error.mean() / value.std() < 2.0
+    # a fully sheared (parabolic) profile has no rigid core to speak of
+    assert analysis.plug_fraction(bins, 4 * bins * (1 - bins))[0] < 0.06
 
 
 def test_case_maps_to_the_dem_channel():

@@ -203,15 +203,72 @@ def width_mean(y, u) -> float:
     return float(np.mean(np.interp(y, y[ok], u[ok]))) if ok.any() else math.nan
 
 
-def band_and_plug(y: np.ndarray, u: np.ndarray, v: np.ndarray, plug_threshold: float):
-    """Shear-band thickness (from Y = 0, where U − U(0) first reaches 99 % of its maximum, linearly
-    interpolated), plug fraction (share of the width where V < plug_threshold · max V) and the
-    velocities at the wall and the centre line, from profiles on points y in [0, 1] — the
-    definitions of :class:`grainflow.ChannelSolution`, applied to measured profiles.
+#: the rigid core: where the shear rate is below this fraction of its mean over the width
+PLUG_SHEAR = 0.1
+
+
+def plug_fraction(y, u, u_err=None, *, draws: int = 200, seed: int = 0):
+    r"""The plug (rigid core) of a velocity profile: the share of the width where the shear rate
+    :math:`|dU/dY|` is below :data:`PLUG_SHEAR` of its mean over the width, with its standard error.
+
+    The shear rate is the derivative of a cubic smoothing spline through U: weighted by
+    1/``u_err`` and smoothed to χ² = N where the profile has errors (DEM bins), interpolating
+    where it has none (a model's profile) — the same operation on both, so that they are
+    compared alike. Unlike a level of V (a cold core of crystalline grains still rattles, at
+    10 % of the wall's V or more), a rigid core is where the grains do not shear, which the
+    velocity profile, the best measured one, shows directly. The error: the standard deviation
+    over ``draws`` profiles perturbed by ``u_err`` (0 without errors).
+
+    Returns
+    -------
+    (fraction, error)
     """
-    y, u, v = (np.asarray(a, float) for a in (y, u, v))
-    ok = np.isfinite(u) & np.isfinite(v)
-    y, u, v = y[ok], u[ok], v[ok]
+    from scipy.interpolate import UnivariateSpline
+
+    y, u = np.asarray(y, float), np.asarray(u, float)
+    ok = np.isfinite(u) & np.isfinite(y)
+    err = None if u_err is None else np.asarray(u_err, float)
+    if err is not None:
+        ok &= np.isfinite(err) & (err > 0)
+    y, u = y[ok], u[ok]
+    if err is not None:
+        err = err[ok]
+    if y.size < 5:
+        return math.nan, math.nan
+    grid = np.linspace(y[0], y[-1], 2001)
+
+    def smooth(values):
+        if err is None:
+            return UnivariateSpline(y, values, k=3, s=0)
+        return UnivariateSpline(y, values, w=1.0 / err, k=3, s=float(y.size))
+
+    def fraction(spline):
+        rate = np.abs(spline.derivative()(grid))
+        mean = np.mean(rate)
+        return float(np.mean(rate < PLUG_SHEAR * mean)) * (grid[-1] - grid[0]) if mean > 0 else 1.0
+
+    fit = smooth(u)
+    value = fraction(fit)
+    if err is None:
+        return value, 0.0
+    # a parametric bootstrap about the smoothed profile (perturbing the measured values instead
+    # would add their noise twice)
+    rng = np.random.default_rng(seed)
+    centre = fit(y)
+    spread = [fraction(smooth(centre + err * rng.standard_normal(u.size))) for _ in range(draws)]
+    return value, float(np.std(spread, ddof=1))
+
+
+def band_and_plug(y: np.ndarray, u: np.ndarray, u_err=None):
+    """Shear-band thickness (from Y = 0, where U − U(0) first reaches 99 % of its maximum, linearly
+    interpolated), the plug (rigid core) fraction and its error (:func:`plug_fraction`) and the
+    velocities at the wall and the centre line, from a velocity profile on points y in [0, 1]
+    (``u_err``: its errors, for measured profiles) — the same definitions for the DEM and every model.
+    """
+    y, u = np.asarray(y, float), np.asarray(u, float)
+    plug, plug_err = plug_fraction(y, u, u_err)
+    ok = np.isfinite(u)
+    y, u = y[ok], u[ok]
     du = u - u[0]
     target = 0.99 * du.max()
     k = int(np.argmax(du >= target))
@@ -219,10 +276,6 @@ def band_and_plug(y: np.ndarray, u: np.ndarray, v: np.ndarray, plug_threshold: f
         band = 0.0
     else:
         band = float(y[k - 1] + (target - du[k - 1]) * (y[k] - y[k - 1]) / (du[k] - du[k - 1]))
-    # plug: the width of the region below the level, by linear interpolation of V between points
-    level = plug_threshold * v.max()
-    yy = np.linspace(y[0], y[-1], 4001)
-    plug = float(np.mean(np.interp(yy, y, v) < level)) * (y[-1] - y[0])
     centre = float(np.interp(0.5, y, u))
-    return {"shear_band_thickness": band, "plug_fraction": plug, "slip_velocity": float(u[0]),
-            "centre_velocity": centre}
+    return {"shear_band_thickness": band, "plug_fraction": plug, "plug_fraction_err": plug_err,
+            "slip_velocity": float(u[0]), "centre_velocity": centre}

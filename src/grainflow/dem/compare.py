@@ -13,7 +13,7 @@ density law in D dimensions, ν = ν_cell (1 + s/d)^(−D), ν_cell = π/4 (disk
 
 The table compares, for the DEM and both model curves, with the same definitions
 (:func:`grainflow.dem.analysis.band_and_plug`): the shear-band thickness in grain
-diameters, the plug fraction (V < 10 % of its maximum), the slip velocity U(0) and the
+diameters, the plug (rigid core) fraction, the slip velocity U(0) and the
 centre-line velocity U(1/2).
 """
 
@@ -34,7 +34,7 @@ from ..problem import ChannelProblem
 from ..solution import solve_steady
 from .analysis import band_and_plug, width_mean
 from .channel import DEFAULT_FIT
-from .run import PLUG_THRESHOLD, DemResult
+from .run import DemResult
 
 TABLE_COLUMNS = ("shear_band_thickness_grains", "plug_fraction", "slip_velocity", "centre_velocity",
                  "width_mean_velocity", "mass_mean_velocity", "wall_pressure")
@@ -51,7 +51,8 @@ def _model_profiles(problem: ChannelProblem, y, dimension):
 def _row(problem: ChannelProblem, dimension) -> dict:
     yy = np.linspace(0.0, 1.0, 801)
     m = _model_profiles(problem, yy, dimension)
-    row = band_and_plug(yy, m["flow_velocity"], m["thermal_velocity"], PLUG_THRESHOLD)
+    row = band_and_plug(yy, m["flow_velocity"])
+    row.pop("plug_fraction_err")  # (a model's profile has no errors)
     row["shear_band_thickness_grains"] = row["shear_band_thickness"] / problem.delta
     # both averages, each compared with the DEM's own: (1/h)∫u dy and the grain-weighted ∫φu/∫φ
     row["width_mean_velocity"] = m["solution"].scalars["mean_flow_velocity"]

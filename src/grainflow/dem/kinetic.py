@@ -26,7 +26,7 @@ from ..errors import InputError, SolverError
 from ..steady.kinetic import KineticProblem, solve_kinetic
 from .analysis import band_and_plug, width_mean
 from .channel import DemChannel
-from .run import PLUG_THRESHOLD, DemResult
+from .run import DemResult
 
 #: the closures that take disks (the others are theories of spheres)
 DISK_CLOSURES = ("garzo-dufty", "haff")
@@ -69,9 +69,8 @@ def kinetic_row(problem: KineticProblem, **solver_options) -> dict:
     """The comparison row (:data:`ROW_COLUMNS`) of the kinetic solution, with the DEM's definitions."""
     sol = solve_kinetic(problem, **solver_options)
     yy = np.linspace(0.0, 1.0, 801)
-    u, t = sol.evaluate(yy, "flow_velocity"), np.exp(sol.evaluate(yy, "log_granular_temperature"))
-    v = np.sqrt(problem.closure.dimension * t)
-    row = band_and_plug(yy, u, v, PLUG_THRESHOLD)
+    row = band_and_plug(yy, sol.evaluate(yy, "flow_velocity"))
+    row.pop("plug_fraction_err")  # (a model's profile has no errors)
     row["shear_band_thickness_grains"] = row.pop("shear_band_thickness") / problem.delta
     sc = sol.scalars
     row.update(mass_mean_velocity=sc["mass_flow_velocity"], width_mean_velocity=sc["mean_flow_velocity"],

@@ -303,11 +303,11 @@ class DemRun:
             if abs(scalars["load"] - 1) > max(n.balance_tolerance, 3 * scalars["load_err"]):
                 warnings.append(f"wall shear force / weight = {scalars['load']:.3f} over the averaging")
             profiles = self._profiles()
-            Y, U, V = profiles["Y"], profiles["flow_velocity"], profiles["thermal_velocity"]
+            Y, U, dU = profiles["Y"], profiles["flow_velocity"], profiles["flow_velocity_err"]
             inside = (Y >= -1e-9) & (Y <= 1 + 1e-9)
-            scalars.update(analysis.band_and_plug(Y[inside], U[inside], V[inside], PLUG_THRESHOLD))
+            scalars.update(analysis.band_and_plug(Y[inside], U[inside], dU[inside]))
             scalars["shear_band_thickness_grains"] = scalars["shear_band_thickness"] * h
-            scalars["plug_threshold"] = PLUG_THRESHOLD
+            scalars["plug_shear"] = analysis.PLUG_SHEAR
         elif st["outcome"] == "free_fall":
             warnings.append(f"free fall: the walls carry {diag['load']:.1%} of the weight; no steady state")
         elif st["outcome"] == "jammed":
@@ -345,8 +345,6 @@ class DemRun:
         return out
 
 
-#: plug: where the measured V is below this fraction of its maximum (DEM plugs rattle: see docs/validation.md)
-PLUG_THRESHOLD = 0.1
 
 
 def is_finished(channel: DemChannel, numerics: DemNumerics | None, path) -> bool:
