@@ -118,7 +118,9 @@ def test_a_campaign_runs_side_by_side_resumes_and_writes_its_data_set(tmp_path, 
     assert "`small`" in (out / "README.md").read_text()
     # two seeds differ (independent runs), by an amount the errors can be judged against
     assert runs["mean_velocity_h"][0] != runs["mean_velocity_h"][1]
-    assert all(math.isfinite(e) and e > 0 for e in runs["mean_velocity_h_err"])
+    for key in ("mean_velocity_h", "slip_velocity", "centre_velocity", "wall_pressure", "plug_fraction"):
+        assert all(math.isfinite(e) and e >= 0 for e in runs[key + "_err"]), key
+    assert all(runs["slip_velocity_err"] > 0)
     before = (out / "runs.csv").read_text()
     capsys.readouterr()
     assert main(["dem", str(path), "--out", str(out), "--no-progress"]) == 0

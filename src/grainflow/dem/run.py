@@ -306,6 +306,12 @@ class DemRun:
             Y, U, dU = profiles["Y"], profiles["flow_velocity"], profiles["flow_velocity_err"]
             inside = (Y >= -1e-9) & (Y <= 1 + 1e-9)
             scalars.update(analysis.band_and_plug(Y[inside], U[inside], dU[inside]))
+            # U(0) is the first bin with grains, U(1/2) interpolated between the two bins around it:
+            # their errors are those bins'
+            ok = inside & np.isfinite(U) & np.isfinite(dU)
+            if ok.any():
+                scalars["slip_velocity_err"] = float(dU[ok][0])
+                scalars["centre_velocity_err"] = float(np.interp(0.5, Y[ok], dU[ok]))
             scalars["shear_band_thickness_grains"] = scalars["shear_band_thickness"] * h
             scalars["plug_shear"] = analysis.PLUG_SHEAR
         elif st["outcome"] == "free_fall":
