@@ -29,6 +29,7 @@ wall pressure) come the same way from their series.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
@@ -240,7 +241,11 @@ def plug_fraction(y, u, u_err=None, *, draws: int = 200, seed: int = 0):
     def smooth(values):
         if err is None:
             return UnivariateSpline(y, values, k=3, s=0)
-        return UnivariateSpline(y, values, w=1.0 / err, k=3, s=float(y.size))
+        with warnings.catch_warnings():
+            # FITPACK warns where it stops short of χ² = N (errors much smaller than the scatter):
+            # its spline is then closer to the data than asked, which is still a fair derivative
+            warnings.simplefilter("ignore", UserWarning)
+            return UnivariateSpline(y, values, w=1.0 / err, k=3, s=float(y.size))
 
     def fraction(spline):
         rate = np.abs(spline.derivative()(grid))
