@@ -185,6 +185,8 @@ def write_dataset(campaign: Campaign, out, results) -> Path:
         for k in SCALARS:
             row[k] = float(result.scalars.get(k, math.nan))
             row[k + "_err"] = float(result.scalars.get(k + "_err", math.nan))
+        for k in ("load", "mean_velocity", "wall_pressure"):  # did blocking outgrow the correlation time?
+            row[k + "_err_converged"] = float(result.scalars.get(k + "_err_converged", math.nan))
         rows.append(row)
         profiles.append(result.profiles if result.outcome == "steady" else None)
     columns = list(dict.fromkeys(k for r in rows for k in r))
@@ -224,16 +226,28 @@ def write_dataset(campaign: Campaign, out, results) -> Path:
 
 
 def _readme(campaign: Campaign, rows) -> str:
+    from .. import __version__
+
     done = sum(1 for r in rows if r.get("outcome") == "steady")
+    try:
+        from .lammps_io import find_lammps
+
+        engine = f"LAMMPS {find_lammps().version}"
+    except Exception:  # noqa: BLE001 - a re-analysis without LAMMPS: the version is not known here
+        engine = "LAMMPS"
     lines = [f"# DEM campaign `{campaign.name}`", "",
-             f"Made by `grainflow dem {Path(campaign.source).name}` from the campaign file `{campaign.source}`: "
-             f"{len(rows)} runs, {done} steady. Each run's folder holds its LAMMPS inputs and outputs, `dem.nc` "
-             "and its comparison with the model.", "",
+             f"Made by `grainflow dem {campaign.source}` (grainflow {__version__}, {engine}): "
+             f"{len(rows)} runs, {done} steady. Each run's folder (not part of the data set) holds its LAMMPS "
+             "inputs and outputs, `dem.nc` and its comparison with the model; the same command re-analyses "
+             "finished runs without LAMMPS and rewrites these files.", "",
              "- `runs.csv`: one row per run: its inputs (dimension, width h/d, restitution, wall restitutions, "
              "mean solid fraction, friction, wall gap, length, seed), its outcome, `set` (train or test: the "
              "test runs are kept out of every calibration) and its scalars with their standard errors "
              "(velocities in √(gh), P = p_w/(ρ̄gh), the band in grain diameters; `mean_velocity_h` is the "
-             "grain-weighted mean).",
+             "grain-weighted mean; `plug_fraction` the rigid core, where |dU/dY| < 10 % of its mean). "
+             "Errors allow for the correlation in time (blocking until the blocks outgrow it); "
+             "`<name>_err_converged` = 0 marks an error that is a lower bound (its blocking did not reach a "
+             "plateau): compare seeds there.",
              "- `campaign.nc`: the same per run, and the profiles U, V and φ with errors against Y = y/h at "
              "each run's bins inside the channel (dimension `bin`, padded with NaN to the widest run).", "",
              "| run | set | outcome |", "|---|---|---|"]
