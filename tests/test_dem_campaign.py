@@ -84,6 +84,9 @@ restitution = 0.7
     ('[[run]]\nname = "b/c"\n', "run\\[0\\].name must be a name of letters"),
     ('[grid]\n"dem.seed" = 3\n', "grid.dem.seed must be"),
     ("", "run must be at least one"),
+    # no room for the start lattice: found before any run starts
+    ('[[run]]\nname = "b"\n[run.dem]\ndimension = 3\nsolid_fraction = 0.45\ndepth = 4.0\nlength = 10.0\n',
+     "run b: dem.solid_fraction must be at most about"),
 ])
 def test_a_bad_campaign_says_which_run_and_key(tmp_path, extra, message):
     with pytest.raises(InputError, match=message):

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from .. import validate
-from ..errors import InputError
+from ..errors import InputError, SolverError
 from .common import Command, Parser, out_folder
 
 
@@ -62,10 +62,13 @@ def _run_campaign(args, path) -> int:
         out_folder(o)
     cases = [c for _, c, _ in campaign.runs]
     results = run_dem_cases(cases, outs, jobs=_jobs(args, cases), progress=args.progress, overwrite=args.overwrite)
-    status = _print_results(outs, results)
+    # the data set of the runs that finished, whatever happened to the others (listed as failed)
     write_dataset(campaign, out, results)
+    failed = [res for res in results if isinstance(res, InputError)]
+    status = _print_results(outs, [res if not isinstance(res, InputError) else SolverError(str(res))
+                                   for res in results])
     print(f"wrote {out}/ (campaign.nc, runs.csv, README.md; one folder per run)")
-    return status
+    return 2 if failed else status
 
 
 def _usage():

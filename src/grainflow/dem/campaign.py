@@ -66,6 +66,7 @@ class Campaign:
     def from_mapping(cls, data: dict, overrides=(), source="mapping"):
         from ..case import Case
         from .cases import dem_setup, kinetic_settings
+        from .lammps_io import start_configuration
 
         head = data.get("campaign")
         if not isinstance(head, dict):
@@ -131,9 +132,12 @@ class Campaign:
                 case = Case.from_mapping(merged, overrides, source=f"{source} run {run_name}")
                 if case.is_sweep:
                     raise InputError("case", "single values for a DEM run (no lists or ranges)", run_name)
-                dem_setup(case)
+                channel, numerics, _ = dem_setup(case)
                 kinetic_settings(case)
+                start_configuration(channel, numerics)  # room for the grains at the start
             except InputError as exc:
+                if exc.parameter == "solid_fraction":  # (the start's name for it)
+                    exc = exc.renamed("dem.solid_fraction")
                 raise exc.renamed(f"run {run_name}: {exc.parameter}") from None
             built.append((run_name, case, own))
         return cls(name=name, runs=tuple(built), test=tuple(test), source=source)

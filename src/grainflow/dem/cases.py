@@ -237,9 +237,15 @@ def run_dem_cases(cases, outs, *, jobs=1, progress=True, overwrite=False):
     """
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise InputError("jobs", "an integer >= 1", jobs)
-    for case in cases:  # every case is checked before any runs
-        dem_setup(case)
+    from .lammps_io import start_configuration
+
+    for case in cases:  # every case is checked before any runs, its start too (room for the grains)
+        channel, numerics, _ = dem_setup(case)
         kinetic_settings(case)
+        try:
+            start_configuration(channel, numerics)
+        except InputError as exc:
+            raise _renamed(exc, case.values["si"]["enabled"]) from None
     from .lammps_io import find_lammps
     from .run import is_finished
 
