@@ -184,7 +184,7 @@ def write_dataset(campaign: Campaign, out, results) -> Path:
         row.update(outcome=result.outcome, dimension=ch.dimension, width=ch.width, restitution=ch.restitution,
                    wall_restitution=ch.wall_restitution,
                    wall_restitution_right=math.nan if ch.wall_restitution_right is None else ch.wall_restitution_right,
-                   solid_fraction=ch.solid_fraction, friction=ch.friction, wall_gap=ch.wall_gap, length=ch.length,
+                   mean_solid_fraction=ch.solid_fraction, friction=ch.friction, wall_gap=ch.wall_gap, length=ch.length,
                    seed=result.numerics.seed)
         for k in SCALARS:
             row[k] = float(result.scalars.get(k, math.nan))
@@ -221,6 +221,7 @@ def write_dataset(campaign: Campaign, out, results) -> Path:
     for c in columns:
         if c == "run":
             continue
+        assert c not in ds, c  # a run's scalar must not shadow a profile
         vals = [r.get(c, math.nan if c not in ("set", "outcome") else "") for r in rows]
         ds[c] = ("run", np.array(vals, dtype=object if c in ("set", "outcome") else float))
     ds.attrs.update(campaign=campaign.name, source=campaign.source, test_set=",".join(campaign.test))

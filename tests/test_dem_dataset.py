@@ -1,0 +1,79 @@
+"""The DEM benchmark data set in the repository (data/dem-campaign): the campaign's runs, physical
+profiles, consistent scalars, and error bars that cover the spread between independent seeds."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import xarray as xr
+
+from grainflow.dem.campaign import Campaign
+from grainflow.dem.cases import dem_setup
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "data" / "dem-campaign"
+CAMPAIGN = Campaign.load(ROOT / "examples" / "dem" / "campaign.toml")
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return pd.read_csv(DATA / "runs.csv")
+
+
+@pytest.fixture(scope="module")
+def ds():
+    return xr.open_dataset(DATA / "campaign.nc")
+
+
+def test_the_data_set_is_the_campaign_file(runs, ds):
+    assert list(runs["run"]) == list(CAMPAIGN.names) == list(ds["run"].values)
+    assert set(runs.loc[runs["set"] == "test", "run"]) == set(CAMPAIGN.test)
+    for name, case, _ in CAMPAIGN.runs:
+        ch, num, _ = dem_setup(case)
+        row = runs.set_index("run").loc[name]
+        assert (row["dimension"], row["width"], row["seed"]) == (ch.dimension, ch.width, num.seed)
+        assert row["restitution"] == pytest.approx(ch.restitution, rel=1e-12)
+        assert row["mean_solid_fraction"] == pytest.approx(ch.solid_fraction, rel=1e-12)
+        assert row["friction"] == ch.friction and row["wall_gap"] == ch.wall_gap
+
+
+def test_the_steady_runs_are_physical_and_consistent(runs, ds):
+    steady = runs[runs["outcome"] == "steady"]
+    assert len(steady) >= 20
+    assert all(steady.loc[steady["set"] == "test", "outcome"] == "steady")  # a test run is scored: it flows
+    for _, row in steady.iterrows():
+        p = ds.sel(run=row["run"])
+        ok = np.isfinite(p["flow_velocity"].values)
+        y, u, nu = p["Y"].values[ok], p["flow_velocity"].values[ok], p["solid_fraction"].values[ok]
+        assert np.all((nu >= 0) & (nu < 0.92)) and np.all(p["thermal_velocity"].values[ok] >= 0)
+        assert np.all(p["flow_velocity_err"].values[ok] > 0)
+        # the walls carry the weight (the steady state's own test, to its tolerance)
+        assert abs(row["load"] - 1) < max(0.05, 3 * row["load_err"])
+        # the grain-weighted mean of the bins is the run's scalar (bins of equal width) where the bins
+        # hold every grain: disks. The spheres' bins miss the grains in the hollows between the wall
+        # spheres (about 7 % of them, slow): their bins' mean is 2-7 % above the scalar
+        ratio = np.sum(nu * u) / np.sum(nu) / row["mean_velocity_h"]
+        if row["dimension"] == 2:
+            assert ratio == pytest.approx(1.0, abs=1e-3)
+        else:
+            assert 1.0 < ratio < 1.1
+
+
+def test_no_converged_error_is_contradicted_by_an_independent_seed(runs):
+    # errors allow for the correlation in time; where blocking reached its plateau
+    # (<name>_err_converged = 1) two seeds of one channel must agree within them; where it did not,
+    # the error is a lower bound, and the seeds are the measure (docs/validation.md)
+    table = runs.set_index("run")
+    pairs = [(n[:-3], n) for n in table.index if n.endswith("-s2")]
+    assert len(pairs) >= 3
+    checked = 0
+    for a, b in pairs:
+        for key, flag in (("mean_velocity_h", "mean_velocity"), ("wall_pressure", "wall_pressure"), ("load", "load")):
+            ea, eb = table.loc[a, key + "_err"], table.loc[b, key + "_err"]
+            z = (table.loc[a, key] - table.loc[b, key]) / math.hypot(ea, eb)
+            if table.loc[a, flag + "_err_converged"] == 1 and table.loc[b, flag + "_err_converged"] == 1:
+                assert abs(z) < 3.5, (a, key, z)
+                checked += 1
+    assert checked >= 4  # not vacuous
