@@ -51,10 +51,7 @@ def _run_campaign(args, path) -> int:
     from ..dem.campaign import Campaign, write_dataset
     from ..dem.cases import run_dem_cases
 
-    overrides = [x for x in args.items if "=" in x]
-    if args.np is not None:
-        overrides.append(f"dem.np={validate.integer('np', args.np, 1, 4096)}")
-    campaign = Campaign.load(path, overrides)
+    campaign = Campaign.load(path, _overrides(args))
     out = Path(args.out or campaign.name)
     out_folder(out)
     outs = [out / n for n in campaign.names]
@@ -78,14 +75,19 @@ def _usage():
     return parser.format_usage().rstrip()
 
 
+def _overrides(args) -> list:
+    """The section.key=value overrides of the command line, --np among them."""
+    overrides = [x for x in args.items if "=" in x]
+    if args.np is not None:
+        overrides.append(f"dem.np={validate.integer('np', args.np, 1, 4096)}")
+    return overrides
+
+
 def _load_cases(args, files):
     """Return the cases of ``files`` with the overrides and --np applied; each a single run."""
     from ..case import Case
 
-    overrides = [x for x in args.items if "=" in x]
-    if args.np is not None:
-        overrides.append(f"dem.np={validate.integer('np', args.np, 1, 4096)}")
-    cases = [Case.load(f, overrides) for f in files]
+    cases = [Case.load(f, _overrides(args)) for f in files]
     for c in cases:
         if c.is_kinetic:
             raise InputError("case", "a case of Haff's model (no closure.name) for a DEM run", c.source,

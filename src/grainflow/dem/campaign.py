@@ -77,9 +77,7 @@ class Campaign:
         for key in head:
             if key not in _CAMPAIGN_KEYS:
                 raise InputError(f"campaign.{key}", "a key of [campaign]: " + ", ".join(_CAMPAIGN_KEYS), "(unknown key)")
-        name = head.get("name")
-        if not isinstance(name, str) or not _NAME.match(name):
-            raise InputError("campaign.name", "a name of letters, digits, '.', '_' or '-'", name)
+        name = _name("campaign.name", head.get("name"))
         base = data.get("base", {})
         if not isinstance(base, dict):
             raise InputError("base", "a case's sections, as [base.channel], [base.dem], …", base)
@@ -88,15 +86,13 @@ class Campaign:
         if not isinstance(runs, list):
             raise InputError("run", "[[run]] tables, each with a name and a case's sections", runs)
         for i, run in enumerate(runs):
-            if not isinstance(run, dict) or not isinstance(run.get("name"), str) or not _NAME.match(run["name"]):
-                raise InputError(f"run[{i}].name", "a name of letters, digits, '.', '_' or '-'",
-                                 run.get("name") if isinstance(run, dict) else run)
+            if not isinstance(run, dict):
+                raise InputError(f"run[{i}]", "a [[run]] table with a name and a case's sections", run)
+            _name(f"run[{i}].name", run.get("name"))
             specs.append((run["name"], {k: v for k, v in run.items() if k != "name"}))
         grid = data.get("grid", {})
         if grid:
-            prefix = head.get("grid_name", "grid")
-            if not isinstance(prefix, str) or not _NAME.match(prefix):
-                raise InputError("campaign.grid_name", "a name of letters, digits, '.', '_' or '-'", prefix)
+            prefix = _name("campaign.grid_name", head.get("grid_name", "grid"))
             keys = list(grid)
             for key in keys:
                 if "." not in key or not isinstance(grid[key], list) or not grid[key]:
@@ -141,6 +137,13 @@ class Campaign:
                 raise exc.renamed(f"run {run_name}: {exc.parameter}") from None
             built.append((run_name, case, own))
         return cls(name=name, runs=tuple(built), test=tuple(test), source=source)
+
+
+def _name(key: str, value) -> str:
+    """A folder-safe name, or an InputError naming ``key``."""
+    if not isinstance(value, str) or not _NAME.match(value):
+        raise InputError(key, "a name of letters, digits, '.', '_' or '-'", value)
+    return value
 
 
 def is_campaign(path) -> bool:
