@@ -259,7 +259,8 @@ def test_dragging_a_slider_redraws_the_solution_and_the_url(served):
     gamma = page.field("gamma")
     assert gamma < before
     _assert_page_is_solve(page, **{**DEFAULTS, "gamma": gamma})
-    assert f"gamma={gamma!r}" in page.js("return location.search")
+    # (the URL follows a moment after the redraw)
+    page.wait(lambda: f"gamma={gamma!r}" in page.js("return location.search"), timeout=5, what="the URL")
 
 
 def test_a_link_reproduces_the_page(served):

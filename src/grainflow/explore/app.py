@@ -23,6 +23,8 @@ change, and a URL opened with a query starts from it.
 
 from __future__ import annotations
 
+import contextlib
+import html
 import io
 import math
 import tempfile
@@ -55,6 +57,12 @@ REGIME_STYLE = {0: ("rounded", "#9ecae1"), 1: ("blunt", "#4292c6"), 2: ("plug", 
 PANEL_STYLE = {"U": ("flow velocity U = u/√(gh)", "#1f77b4"), "V": ("thermal velocity V = v̄/√(gh)", "#d62728"),
                "T": ("temperature T = Θ/(gh)", "#d62728"), "s/d": ("gap between grains s/d", "#2ca02c"),
                "phi": ("solid fraction φ", "#2ca02c")}
+#: the strips behind the profiles: the shear bands, the plug
+BAND_COLOUR, BAND_ALPHA, PLUG_COLOUR, PLUG_ALPHA = "#ff7f0e", 0.15, "#7f7f7f", 0.25
+#: the warnings box: Bootstrap's warning alert
+WARNING_STYLE = {"overflow-y": "auto", "background": "#fff3cd", "color": "#664d03", "border": "1px solid #ffecb5",
+                 "border-radius": "0.25rem", "padding": "0 0.8rem", "font-size": "13px"}
+_NO_BANDS = {"x0": [], "x1": [], "color": [], "alpha": []}
 _SCALAR_ORDER = ("pressure", "discharge", "band_grains", "plug_fraction", "wall_pressure_si", "discharge_si")
 _SCALAR_NAMES = {"pressure": "wall pressure P0", "discharge": "discharge Q (mean U)",
                  "band_grains": "shear band (grains)", "plug_fraction": "plug fraction",
@@ -151,7 +159,6 @@ class Note:
 
     @object.setter
     def object(self, text):
-        import html
 
         self._text = str(text)
         self.pane.object = f'<div style="{self._font}">{html.escape(self._text)}</div>' if text else ""
@@ -163,6 +170,8 @@ class Note:
 #: Panel waits this long (ms) after a widget's first change before it handles the changes that came meanwhile
 #: (its default is 50 ms); the solver drops stale states itself (LatestOnly), so the wait is only latency
 CHANGE_WAIT_MS = 5
+#: the page's URL is rewritten this long (ms) after the first change that it does not show yet
+URL_WAIT_MS = 250
 
 
 def _prompt(widget_class):
@@ -176,7 +185,12 @@ def _text(v) -> str:
 
 
 class NumberControl:
-    """A slider (logarithmic where the range spans decades) and a field for one number of the state."""
+    """A slider (logarithmic where the range spans decades) and a field for one number of the state.
+
+    ``on_change(name, value, display)`` is called with each new value; ``display(value)`` shows it on the
+    other half (the field for a slider move, the slider for a typed number), left to the page so that it goes
+    out with the redraw.
+    """
 
     def __init__(self, name, value, on_change):
         import panel as pn
@@ -215,8 +229,7 @@ class NumberControl:
             return
         v = 10.0 ** event.new if self.control.log else event.new
         v = float(f"{v:.4g}")
-        self._set_field(v)
-        self._on_change(self.name, v)
+        self._on_change(self.name, v, self._set_field)  # the field shows it with the redraw (one message)
 
     def _typed(self, event):
         if self._guard or event.new is None:
@@ -224,10 +237,9 @@ class NumberControl:
         try:
             v = float(event.new)
         except ValueError:  # the state refuses it, naming the parameter and its range
-            self._on_change(self.name, event.new.strip())
+            self._on_change(self.name, event.new.strip(), None)
             return
-        self._set_slider(v)
-        self._on_change(self.name, v)
+        self._on_change(self.name, v, self._set_slider)
 
     @property
     def number(self):
@@ -274,6 +286,9 @@ class Explorer:
         self.fitted_solution = None
         self._map_key = None
         self._initial_message = message
+        self._page_ready = False  # (see _batched)
+        self._pending, self._pending_lock = {}, threading.Lock()  # (see _queue_change)
+        self._url_due = False  # (see _update_url)
         self.solver = LatestOnly(solve_state, self._show_outcome, self._schedule)
         self.mapper = LatestOnly(self._compute_map, self._show_map, self._schedule)
         self.fitter = LatestOnly(self._run_fit, self._show_fit, self._schedule)
@@ -313,7 +328,7 @@ class Explorer:
             s.wall_restitution_right is not None or s.slip_length_right is not None), css_classes=["gf-unequal"])
         self.controls = {name: NumberControl(name, getattr(s, name) if getattr(s, name) is not None else
                                              getattr(s, name.replace("_right", "")),
-                                             lambda n, v: self._later(self._changed, n, v))
+                                             self._queue_change)
                          for name in CONTROLS}
         self.model.param.watch(lambda e: self._later(self._set, model=e.new), "value")
         self.units.param.watch(lambda e: self._later(self._set, units=e.new), "value")
@@ -325,19 +340,20 @@ class Explorer:
         self.measured = {k: ColumnDataSource(data={"y": [], "v": [], "lo": [], "hi": []}, name=f"data-{k}")
                          for k in ("U", "second", "third")}
         self.fitted = ColumnDataSource(data={"y": [], "U": [], "second": [], "third": []}, name="fitted")
-        self.figures, self.boxes, self.whiskers = [], [], {}
+        self.figures, self.whiskers = [], {}
+        # the shear bands and the plug: one source for the strips of all three panels (one change per solve)
+        self.bands = ColumnDataSource(data=_NO_BANDS, name="bands")
         for col, key in (("U", "U"), ("second", "V"), ("third", "s/d")):
-            fig, boxes = self._profile_figure(col, key)
-            self.figures.append(fig)
-            self.boxes.append(boxes)
+            self.figures.append(self._profile_figure(col, key))
         self.scalars = ColumnDataSource(data=_table_rows({"name": [], "key": [], "value": [], "text": []}),
                                         name="scalars")
         wrap = {"overflow-wrap": "anywhere", "word-break": "break-word"}
         self.error = pn.pane.Alert("", alert_type="danger", visible=False, css_classes=["gf-error"],
                                    sizing_mode="stretch_width", styles=wrap)
         # a fixed height: its text changes with every solve, and a box that grew would lay the page out anew
-        self.warnings = pn.pane.Alert("", alert_type="warning", visible=False, css_classes=["gf-warnings"],
-                                      styles={**wrap, "overflow-y": "auto"}, sizing_mode="stretch_width", height=190)
+        # (HTML, not Markdown: its text changes with every solve, and Panel's Markdown parse costs milliseconds)
+        self.warnings = pn.pane.HTML("", visible=False, css_classes=["gf-warnings"], sizing_mode="stretch_width",
+                                     height=190, styles={**wrap, **WARNING_STYLE})
 
         # the regime map
         self.map_source = ColumnDataSource(data={"left": [], "right": [], "bottom": [], "top": [], "regime": [],
@@ -382,18 +398,15 @@ class Explorer:
         self._update_visibility()
 
     def _profile_figure(self, col, key):
-        from bokeh.models import BoxAnnotation, Whisker
+        from bokeh.models import Whisker
         from bokeh.plotting import figure
 
         title, colour = PANEL_STYLE[key]
         fig = figure(width=330, height=300, x_range=(0, 1), toolbar_location="above",
                      tools="pan,wheel_zoom,box_zoom,reset,save,hover", x_axis_label="Y = y/h", y_axis_label=title,
                      name=f"panel-{col}", output_backend="canvas")
-        boxes = [BoxAnnotation(left=0, right=0, fill_color="#ff7f0e", fill_alpha=0.15, line_alpha=0),
-                 BoxAnnotation(left=1, right=1, fill_color="#ff7f0e", fill_alpha=0.15, line_alpha=0),
-                 BoxAnnotation(left=0, right=0, fill_color="#7f7f7f", fill_alpha=0.25, line_alpha=0, visible=False)]
-        for b in boxes:
-            fig.add_layout(b)
+        fig.vstrip(x0="x0", x1="x1", source=self.bands, fill_color="color", fill_alpha="alpha", line_alpha=0,
+                   name=f"bands-{col}")
         fig.line("y", col, source=self.profiles, line_width=2.2, color=colour, name=f"line-{col}",
                  legend_label="model")
         fig.line("y", col, source=self.fitted, line_width=1.5, color="black", line_dash="dashed",
@@ -405,13 +418,16 @@ class Explorer:
         fig.add_layout(whisker)
         self.whiskers[col] = whisker
         fig.y_range.start = 0
+        # the browser fits the range to each new profile: not sent back (the server never reads it, and each
+        # message back would queue before the next slider value)
+        fig.x_range.syncable = fig.y_range.syncable = False
         fig.toolbar.logo = None
         fig.legend.location = "bottom_center"
         fig.legend.label_text_font_size = "8pt"
         fig.legend.background_fill_alpha = 0.6
         fig.legend.visible = False
         fig.hover.tooltips = [("Y", "@y{0.000}"), ("value", f"@{col}{{0.0000}}")]
-        return fig, boxes
+        return fig
 
     def _map_figure(self):
         from bokeh.events import Tap
@@ -487,12 +503,44 @@ class Explorer:
         return self._table
 
     # ---- state changes --------------------------------------------------------------------------------
-    def _changed(self, name, value):
-        if name.endswith("_right") and not self.unequal.value:
-            return
-        self._set(**{name: value})
+    def _batched(self):
+        """All the changes of a redraw in one message to the browser, once it is known to have the page.
+
+        Bokeh sends each property change as a message of its own, and each message costs the server a pass over
+        every model of the page (about 400) and the browser a pass of its own. Panel's hold sends them as one;
+        but it writes to the socket directly, and before the browser has the document (a session's first solve,
+        drawn from the worker) such a message can be lost and the page would wait for ever. A change that came
+        from the page proves the browser has it.
+        """
+        return self.pn.io.hold() if self._page_ready else contextlib.nullcontext()
+
+    def _queue_change(self, name, value, display):
+        """A control's new value (from Panel's thread of watchers): the newest value of each control waits for
+        one callback of the document, so values that come faster than they are drawn are dropped, not queued."""
+        with self._pending_lock:
+            first = not self._pending
+            self._pending[name] = (value, display)
+        if first:
+            self._schedule(self._apply_changes)
+
+    def _apply_changes(self):
+        with self._pending_lock:
+            pending, self._pending = self._pending, {}
+        changes = {n: v for n, (v, _) in pending.items() if not (n.endswith("_right") and not self.unequal.value)}
+        self._page_ready = True
+        with self._batched():
+            for v, display in pending.values():
+                if display is not None:
+                    display(v)
+            if changes:
+                self._set(**changes)
 
     def _unequal_changed(self, event):
+        self._page_ready = True
+        with self._batched():
+            self._unequal_set(event)
+
+    def _unequal_set(self, event):
         if event.new:
             self._set(wall_restitution_right=self.controls["wall_restitution_right"].number,
                       slip_length_right=self.controls["slip_length_right"].number)
@@ -553,6 +601,19 @@ class Explorer:
         self._update_map()
 
     def _update_url(self):
+        """The page's URL follows the state :data:`URL_WAIT_MS` after its last change: rewriting it is a history
+        entry and a message back from the browser, too much for every step of a drag."""
+        if self.doc is None:
+            self._write_url()
+        elif not self._url_due:
+            self._url_due = True
+            try:
+                self.doc.add_timeout_callback(self._write_url, URL_WAIT_MS)
+            except Exception:  # noqa: BLE001 - the session has closed
+                pass
+
+    def _write_url(self):
+        self._url_due = False
         loc = self.pn.state.location
         if loc is not None:
             query = self.state.to_query()
@@ -569,8 +630,10 @@ class Explorer:
             fig.background_fill_color = "#f4f4f4"
 
     def _show_outcome(self, state, outcome):
-        # (not under Panel's hold: its "unlocked" dispatch from a document callback can send a first solve's
-        # changes before the browser is connected, where they are lost: the page then waits for ever)
+        with self._batched():
+            self._draw_outcome(state, outcome)
+
+    def _draw_outcome(self, state, outcome):
         if isinstance(outcome, BaseException):  # the worker itself failed
             outcome = Outcome(state=state, message=message_of(outcome))
         if state != self.state and not outcome.ok:
@@ -600,12 +663,10 @@ class Explorer:
         for fig, key in zip(self.figures, keys):
             _assign(fig.yaxis, "axis_label", PANEL_STYLE[key][0])
         (l0, l1), (r0, r1) = view.bands
-        for boxes in self.boxes:  # (only what changed is sent)
-            _assign(boxes[0], "left", float(l0)), _assign(boxes[0], "right", float(l1))
-            _assign(boxes[1], "left", float(r0)), _assign(boxes[1], "right", float(r1))
-            if view.plug is not None:
-                _assign(boxes[2], "left", float(view.plug[0])), _assign(boxes[2], "right", float(view.plug[1]))
-            _assign(boxes[2], "visible", view.plug is not None)
+        strips = [(l0, l1, BAND_COLOUR, BAND_ALPHA), (r0, r1, BAND_COLOUR, BAND_ALPHA)]
+        if view.plug is not None:
+            strips.append((view.plug[0], view.plug[1], PLUG_COLOUR, PLUG_ALPHA))
+        self.bands.data = {k: list(col) for k, col in zip(_NO_BANDS, zip(*strips))}
         names = [k for k in _SCALAR_ORDER if k in view.scalars]
         # the solve's time is a row of the table: a text elsewhere would lay the page out anew on every solve
         rows = {"name": [_SCALAR_NAMES[k] for k in names] + [f"solve time [ms] ({view.model})"],
@@ -614,8 +675,9 @@ class Explorer:
                 "text": [f"{view.scalars[k][0]:.6g}" for k in names] + [f"{outcome.seconds * 1e3:.2f}"]}
         self.scalars.data = _table_rows(rows)
         if view.warnings:
-            text = "**the model's assumptions:**\n\n" + "\n".join(f"- {w}" for w in view.warnings)
-            if text != self.warnings.object:  # Panel renders the Markdown anew on every set
+            text = ("<p><strong>the model's assumptions:</strong></p><ul>"
+                    + "".join(f"<li>{html.escape(w)}</li>" for w in view.warnings) + "</ul>")
+            if text != self.warnings.object:
                 self.warnings.object = text
             self.warnings.visible = True
         else:
@@ -835,9 +897,28 @@ def start_state(args: dict, case_path=None) -> tuple:
     return ExploreState(), None
 
 
+#: Run in the page once its document is ready. Bokeh lays a plot out anew on every change of its data and
+#: writes the plot's grid template to a <style> element each time, even when it is the text already there; every
+#: such write makes the browser recompute the style of the whole page the next time a plot reads a colour
+#: (Bokeh looks for a CSS override of each visual property on every paint). Skipping the writes that change
+#: nothing halves a redraw's painting (measured: 60 ms -> 30 ms per solve for the page's five plots in headless
+#: Chromium on two cores). A pure optimisation: where Bokeh's internals differ, nothing is changed.
+SAME_STYLE_NO_WRITE = """
+try {
+  const P = Bokeh.require("core/dom").InlineStyleSheet.prototype;
+  if (!P._gf_same_style_no_write) {
+    const update = P._update;
+    P._update = function (css) { if (this.el.textContent !== css) update.call(this, css); };
+    P._gf_same_style_no_write = true;
+  }
+} catch (e) { /* another Bokeh: leave it as it is */ }
+"""
+
+
 def make_page(case_path=None, data_path=None):
     """The function the server calls for every new session: its :class:`Explorer`'s page."""
     import panel as pn
+    from bokeh.models import CustomJS
 
     args = {k: v for k, v in (pn.state.session_args or {}).items()}
     state, message = start_state(args, case_path)
@@ -846,6 +927,8 @@ def make_page(case_path=None, data_path=None):
     pn.state.on_session_destroyed(lambda ctx: [w.shutdown() for w in (explorer.solver, explorer.mapper,
                                                                        explorer.fitter)])
     page.explorer = explorer  # for tests in the same process
+    if pn.state.curdoc is not None:
+        pn.state.curdoc.js_on_event("document_ready", CustomJS(code=SAME_STYLE_NO_WRITE))
     return page
 
 
