@@ -22,7 +22,10 @@ What is measured, in one process driving one headless Chromium:
 * **while dragging**: the redraws per second during one long drag (a move every 20 ms for 2 s):
   stale values are dropped, so the page keeps up instead of lagging behind the pointer.
 * **solve**: the page's own solve of the same states in this process (``solve_state``: the case, the
-  solver, the view), for the ratio redraw / solve: what the browser round trip costs on top.
+  solver, the view), for the ratio redraw / solve: what the browser round trip costs on top. **warm**: the
+  same, started from a neighbour's solution, as the page starts a kinetic solve from its last one (Haff's
+  model has no start: the same solve twice). The Haff solve is also this machine's speed of the moment: it
+  varies by up to 2x between runs on this shared 2-core machine, and the redraw with it.
 """
 
 from __future__ import annotations
@@ -93,16 +96,19 @@ def drag_rate(page, name, seconds=2.0, pause=0.02):
     return len(paints) / ((t1 - t0) / 1e3), steps / ((t1 - t0) / 1e3)
 
 
-def solve_times(states, repeat=20):
+def solve_times(states, repeat=20, warm=False):
+    """Median ms of the page's solve of ``states``; ``warm``: started from the first state's solution, as the
+    page starts a kinetic solve from its last one."""
     from grainflow.explore.compute import solve_state
 
     out = []
+    start = solve_state(states[0]).solution if warm else None
     for s in states:
-        solve_state(s)
+        solve_state(s, start=start)
         t = []
         for _ in range(repeat):
             t0 = time.perf_counter()
-            o = solve_state(s)
+            o = solve_state(s, start=start)
             t.append(time.perf_counter() - t0)
             assert o.ok, o.message
         out.append(statistics.median(t) * 1e3)
@@ -169,9 +175,11 @@ def main(argv=None):
                 name = slider
                 states = [base.replace(**{name: getattr(base, name) * f}) for f in (0.8, 1.0, 1.25)]
                 solve_ms = solve_times(states, repeat=20 if label == "haff" else 3)
+                warm_ms = solve_times(states, repeat=20 if label == "haff" else 5, warm=label != "haff")
                 res[label] = {"redraw_median_ms": statistics.median(ms), "redraw_p90_ms": pct(ms, 0.9),
                               "moves": len(ms), "redraws_per_s_while_dragging": rate,
                               "pointer_moves_per_s": pointer, "solve_median_ms": solve_ms,
+                              "page_solve_median_ms": warm_ms,
                               "ratio_redraw_to_solve": statistics.median(ms) / solve_ms}
         finally:
             proc.terminate()
@@ -185,11 +193,12 @@ def main(argv=None):
     print(f"grainflow explore benchmark ({res['cpu_count']} cores, load average {res['load_average']:.2f})")
     print(f"startup to a usable page: {s['total_s']:.2f} s median of {s['starts']} (server {s['server_s']:.2f} s, "
           f"page {s['page_s']:.2f} s; slowest {s['max_total_s']:.2f} s)")
-    print(f"{'model':12s} {'redraw median':>14s} {'p90':>8s} {'solve':>9s} {'ratio':>7s} {'redraws/s dragging':>19s}")
+    print(f"{'model':12s} {'redraw median':>14s} {'p90':>8s} {'solve':>9s} {'warm':>9s} {'ratio':>7s} "
+          f"{'redraws/s dragging':>19s}")
     for label in ("haff", "kinetic_lun"):
         r = res[label]
         print(f"{label:12s} {r['redraw_median_ms']:11.1f} ms {r['redraw_p90_ms']:5.1f} ms "
-              f"{r['solve_median_ms']:6.2f} ms "
+              f"{r['solve_median_ms']:6.2f} ms {r['page_solve_median_ms']:6.2f} ms "
               f"{r['ratio_redraw_to_solve']:7.1f} {r['redraws_per_s_while_dragging']:11.1f} "
               f"(of {r['pointer_moves_per_s']:.0f} moves/s)")
     return 0

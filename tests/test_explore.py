@@ -152,6 +152,58 @@ def test_the_latest_only_worker_drops_stale_requests():
     worker.shutdown()
 
 
+@pytest.mark.parametrize("stale_every, delivered", [(None, ["a", "b", "c"]), (30.0, ["a", "c"]), (0.0, ["a", "b", "c"])])
+def test_the_latest_only_worker_delivers_a_stale_result_only_after_a_pause(stale_every, delivered):
+    pytest.importorskip("panel")
+    from grainflow.explore.app import LatestOnly
+
+    gate, done, events = threading.Event(), [], {k: threading.Event() for k in "abc"}
+
+    def work(x):
+        if x == "b":
+            gate.wait(10)
+        return x
+
+    def on_done(x, result):
+        done.append(result)
+        events[x].set()
+
+    worker = LatestOnly(work, on_done, lambda cb: cb(), stale_every=stale_every)
+    worker.submit("a")
+    assert events["a"].wait(10)  # delivered: nothing newer
+    worker.submit("b")  # runs, blocked
+    worker.submit("c")  # waits; "b" is stale when it ends, and "a" was delivered just now
+    gate.set()
+    assert events["c"].wait(10)
+    assert done == delivered
+    assert worker.stale_dropped == 3 - len(delivered)
+    worker.shutdown()
+
+
+def test_a_warm_started_kinetic_solve_is_the_cold_one():
+    """The page starts a kinetic solve from its last solution: the same numbers as a cold solve (to Newton's
+    tolerance), and a start refined beyond the case's points is not used (its mesh would change the numbers)."""
+    base = ExploreState.from_query("model=lun&solid_fraction=0.3")
+    start = solve_state(base)
+    assert start.ok, start.message
+    for phi in (0.31, 0.35):
+        state = base.replace(solid_fraction=phi)
+        cold, warm = solve_state(state), solve_state(state, start=start.solution)
+        assert cold.ok and warm.ok
+        assert warm.solution.pressure == pytest.approx(cold.solution.pressure, rel=1e-9)
+        np.testing.assert_allclose(warm.solution.flow_velocity, cold.solution.flow_velocity, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(warm.solution.solid_fraction, cold.solution.solid_fraction, rtol=1e-9)
+    from grainflow.explore.compute import _warm_start_applies
+
+    case = base.replace(solid_fraction=0.31).case()
+    assert _warm_start_applies(case, start.solution)
+    from grainflow.steady.kinetic import solve_kinetic
+
+    finer = solve_kinetic(base.case().kinetic_problem(), n_points=2 * case.kinetic_intervals)
+    assert not _warm_start_applies(case, finer)
+    assert not _warm_start_applies(ExploreState().case(), start.solution)  # Haff's model: no kinetic start
+
+
 # ---- export: the case file re-runs to the same numbers ------------------------------------------------------
 @pytest.mark.parametrize("state", [STATES[2], STATES[3], STATES[4]], ids=["unequal-walls", "si", "kinetic"])
 def test_the_exported_case_file_reruns_to_the_same_numbers(tmp_path, state):

@@ -419,6 +419,18 @@ def si_material(si: dict, disks: bool):
 
 def _si(key: str, value, kind: str) -> float:
     """A quantity with units of the case (``kind`` in :data:`_QUANTITIES`) as a float in SI units."""
+    if isinstance(value, str):
+        return _si_of_text(key, value, kind)
+    from .units import quantity
+
+    dim, example, what, unit = _QUANTITIES[kind]
+    return float(quantity(key, value, dim, example, what).to(unit).magnitude)
+
+
+@functools.lru_cache(maxsize=512)
+def _si_of_text(key: str, value: str, kind: str) -> float:
+    # pint's parse costs about a millisecond a quantity, and a case is made anew for every solve of the
+    # explorer and every point of a sweep; a refused text raises each time (exceptions are not cached)
     from .units import quantity
 
     dim, example, what, unit = _QUANTITIES[kind]

@@ -276,7 +276,7 @@ def band_scaling(out, *, gamma="1e-4:1:41:log", deltas="1e-5,1e-4,1e-3,1e-2", fr
         for k, d in enumerate(ds["delta"].values):
             band = ds["shear_band_thickness"].sel(delta=d).values
             ok = ds["status"].sel(delta=d).values == 0
-            lab = f"$\\delta = $" + power_of_ten(d)
+            lab = "$\\delta = $" + power_of_ten(d)
             a1.loglog(g[ok], band[ok] / d, "o-", ms=2.5, color=f"C{k}", label=lab)
             airy = (r * d**2 / (4 * g)) ** (1 / 3)
             a2.semilogx(g[ok], band[ok] / airy[ok], "o-", ms=2.5, color=f"C{k}", label=lab)

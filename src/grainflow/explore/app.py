@@ -29,6 +29,7 @@ import io
 import math
 import tempfile
 import threading
+import time
 from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 from pathlib import Path
@@ -87,11 +88,19 @@ class LatestOnly:
     """Run ``work(request)`` in a thread for the newest request only; ``done(request, result)`` on the document.
 
     A request made while one runs replaces any waiting one (it is never queued behind it);
-    when the running one ends, its result is delivered and the waiting one (the newest) starts.
+    when the running one ends, the waiting one (the newest) starts, and the result is delivered.
+
+    ``stale_every`` (seconds): a result that is already stale when it ends (a newer request has started) is
+    delivered only if none was delivered for that long. During a drag the page then shows a frame now and
+    then instead of every one, and the browser is not busy drawing a stale one when the newest arrives.
+    None: every result is delivered.
     """
 
-    def __init__(self, work, done, schedule):
+    def __init__(self, work, done, schedule, stale_every=None):
         self._work, self._done, self._schedule = work, done, schedule
+        self._stale_every = stale_every
+        self._delivered = -math.inf  # time.monotonic() of the last delivery
+        self.stale_dropped = 0  # stale results not delivered (for the benchmark)
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="grainflow-explore")
         self._lock = threading.Lock()
         self._running = False
@@ -127,6 +136,10 @@ class LatestOnly:
             self._running = nxt is not None
         if nxt is not None:
             self._start(nxt)
+            if self._stale_every is not None and time.monotonic() - self._delivered < self._stale_every:
+                self.stale_dropped += 1
+                return
+        self._delivered = time.monotonic()
         self._schedule(partial(self._done, request, result))
 
     @property
@@ -170,6 +183,10 @@ class Note:
 #: Panel waits this long (ms) after a widget's first change before it handles the changes that came meanwhile
 #: (its default is 50 ms); the solver drops stale states itself (LatestOnly), so the wait is only latency
 CHANGE_WAIT_MS = 5
+#: while the newest state is being solved, a solve it made stale is drawn only if nothing was drawn for this
+#: long (s): a kinetic solve takes about as long as the browser takes to draw one, and drawing every stale one
+#: would hold the newest back
+STALE_FRAME_S = 0.1
 #: the page's URL is rewritten this long (ms) after the first change that it does not show yet
 URL_WAIT_MS = 250
 
@@ -289,13 +306,24 @@ class Explorer:
         self._page_ready = False  # (see _batched)
         self._pending, self._pending_lock = {}, threading.Lock()  # (see _queue_change)
         self._url_due = False  # (see _update_url)
-        self.solver = LatestOnly(solve_state, self._show_outcome, self._schedule)
+        self._warm = None  # (family, solution): the worker's last kinetic solution (see _solve)
+        self.solver = LatestOnly(self._solve, self._show_outcome, self._schedule, stale_every=STALE_FRAME_S)
         self.mapper = LatestOnly(self._compute_map, self._show_map, self._schedule)
         self.fitter = LatestOnly(self._run_fit, self._show_fit, self._schedule)
         self._build()
         if data_path:
             self.data_path.value = str(data_path)
         self.request()
+
+    def _solve(self, state):
+        """The worker's solve: a kinetic closure starts from the last solution of the same closure and wall law
+        (a slider's neighbour: Newton converges in a few steps, to the same solution; see solve_state)."""
+        family = (state.model, state.wall_law, state.units)
+        start = self._warm[1] if self._warm is not None and self._warm[0] == family else None
+        outcome = solve_state(state, start=start)
+        if outcome.ok and state.is_kinetic:
+            self._warm = (family, outcome.solution)
+        return outcome
 
     # ---- threads -> the document ------------------------------------------------------------------
     def _schedule(self, callback):
