@@ -180,6 +180,35 @@ def test_the_latest_only_worker_delivers_a_stale_result_only_after_a_pause(stale
     worker.shutdown()
 
 
+def test_the_latest_only_worker_hands_a_quick_result_to_a_waiting_submitter_once():
+    pytest.importorskip("panel")
+    from grainflow.explore.app import LatestOnly
+
+    gate, done, scheduled = threading.Event(), [], []
+
+    def work(x):
+        if x == "slow":
+            gate.wait(10)
+        return x.upper()
+
+    worker = LatestOnly(work, lambda x, r: done.append((x, r, threading.current_thread().name)),
+                        lambda cb: scheduled.append(cb))
+    assert worker.submit("quick", wait=5.0) is True  # ended in time: delivered here, on this thread
+    assert done == [("quick", "QUICK", threading.current_thread().name)] and scheduled == []
+    t0 = time.perf_counter()
+    assert worker.submit("slow", wait=0.05) is False  # not in time: the caller is back after the wait
+    assert time.perf_counter() - t0 < 2.0
+    gate.set()
+    for _ in range(200):
+        if scheduled:
+            break
+        time.sleep(0.01)
+    assert len(scheduled) == 1  # delivered as usual, once
+    scheduled[0]()
+    assert [d[:2] for d in done] == [("quick", "QUICK"), ("slow", "SLOW")]
+    worker.shutdown()
+
+
 def test_a_warm_started_kinetic_solve_is_the_cold_one():
     """The page starts a kinetic solve from its last solution: the same numbers as a cold solve (to Newton's
     tolerance), and a start refined beyond the case's points is not used (its mesh would change the numbers)."""

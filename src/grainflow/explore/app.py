@@ -101,6 +101,7 @@ class LatestOnly:
         self._stale_every = stale_every
         self._delivered = -math.inf  # time.monotonic() of the last delivery
         self.stale_dropped = 0  # stale results not delivered (for the benchmark)
+        self._handover = None  # [request, (result,) or None, Event]: a submitter waiting (see submit)
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="grainflow-explore")
         self._lock = threading.Lock()
         self._running = False
@@ -108,17 +109,36 @@ class LatestOnly:
         self._closed = False
         self.dropped = 0  # requests replaced before they started (for the benchmark)
 
-    def submit(self, request):
+    def submit(self, request, wait: float = 0.0) -> bool:
+        """Run ``request`` now, or as the waiting one if one runs.
+
+        ``wait`` (s): a request that starts at once is waited for up to this long, and if it ends in time
+        its result is delivered here, on the caller's thread (the document's: no hop through the event loop,
+        and the worker has the interpreter to itself meanwhile); True then. Otherwise (False) it is
+        delivered as usual when it ends. The caller is never held longer than ``wait``.
+        """
         with self._lock:
             if self._closed:
-                return
+                return False
             if self._running:
                 if self._waiting is not None:
                     self.dropped += 1
                 self._waiting = request
-                return
+                return False
             self._running = True
+            slot = self._handover = [request, None, threading.Event()] if wait > 0 else None
         self._start(request)
+        if slot is None:
+            return False
+        slot[2].wait(wait)
+        with self._lock:
+            if self._handover is slot:  # not ended in time: _finished delivers it as usual
+                self._handover = None
+            if slot[1] is None:
+                return False
+        self._delivered = time.monotonic()
+        self._done(request, slot[1][0])
+        return True
 
     def _start(self, request):
         future = self._pool.submit(self._work, request)
@@ -134,11 +154,21 @@ class LatestOnly:
         with self._lock:
             nxt, self._waiting = (None, None) if self._closed else (self._waiting, None)
             self._running = nxt is not None
+            slot = self._handover
+            if slot is not None and slot[0] is request:  # the submitter waits for it: its to deliver
+                self._handover = None
+                slot[1] = (result,)
+                slot[2].set()
+                handed = True
+            else:
+                handed = False
         if nxt is not None:
             self._start(nxt)
             if self._stale_every is not None and time.monotonic() - self._delivered < self._stale_every:
                 self.stale_dropped += 1
                 return
+        if handed:
+            return
         self._delivered = time.monotonic()
         self._schedule(partial(self._done, request, result))
 
@@ -187,6 +217,9 @@ CHANGE_WAIT_MS = 5
 #: long (s): a kinetic solve takes about as long as the browser takes to draw one, and drawing every stale one
 #: would hold the newest back
 STALE_FRAME_S = 0.1
+#: a kinetic solve is waited for this long (s) on the document's thread and drawn at once if it ends in
+#: time (a warm-started solve: milliseconds); a longer one is drawn when it ends, the page live meanwhile
+SOLVE_WAIT_S = 0.05
 #: the page's URL is rewritten this long (ms) after the first change that it does not show yet
 URL_WAIT_MS = 250
 
@@ -619,10 +652,10 @@ class Explorer:
         Haff's model solves in well under a millisecond: here and now, on the document's thread (no thread
         hop; the changes that arrive meanwhile are merged by Panel into one, the newest). A kinetic closure
         takes milliseconds to a second: in the worker, the newest state only (:class:`LatestOnly`), so the
-        page stays live.
+        page stays live; waited for up to :data:`SOLVE_WAIT_S` and drawn at once if it ends in time.
         """
         if self.state.is_kinetic or self.solver.busy:
-            self.solver.submit(self.state)
+            self.solver.submit(self.state, wait=SOLVE_WAIT_S)
         else:
             self._show_outcome(self.state, solve_state(self.state))
         self._update_url()
