@@ -224,6 +224,13 @@ SOLVE_WAIT_S = 0.05
 URL_WAIT_MS = 250
 
 
+def _titled(text) -> dict:
+    """A widget's title as its keyword: ``label`` (Panel 1.9 deprecates ``name`` for it) or ``name`` before."""
+    import panel as pn
+
+    return {"label": text} if "label" in pn.widgets.Select.param else {"name": text}
+
+
 def _prompt(widget_class):
     """A Panel widget class that handles a change of its value on the next tick of the event loop (Panel's
     "priority" changes), others after :data:`CHANGE_WAIT_MS` instead of Panel's 50 ms; values that come
@@ -254,15 +261,15 @@ class NumberControl:
         if c.log:
             lo, hi = math.log10(c.lo), math.log10(c.hi)
             fmt = CustomJSTickFormatter(code="return Number(Math.pow(10, tick).toPrecision(3)).toString()")
-            self.slider = _prompt(pn.widgets.FloatSlider)(name=c.label, start=lo, end=hi, step=(hi - lo) / 400,
+            self.slider = _prompt(pn.widgets.FloatSlider)(**_titled(c.label), start=lo, end=hi, step=(hi - lo) / 400,
                                                  value=self._to_slider(value), format=fmt, width=190,
                                                  css_classes=[f"gf-slider-{name}"], show_value=False)
         else:
-            self.slider = _prompt(pn.widgets.FloatSlider)(name=c.label, start=c.lo, end=c.hi, step=(c.hi - c.lo) / 400,
+            self.slider = _prompt(pn.widgets.FloatSlider)(**_titled(c.label), start=c.lo, end=c.hi, step=(c.hi - c.lo) / 400,
                                                  value=self._to_slider(value), width=190,
                                                  css_classes=[f"gf-slider-{name}"], show_value=False)
         # a text field, not a spinner: any number may be typed (1e-5 too), and a bad one is the page's message
-        self.field = _prompt(pn.widgets.TextInput)(name="", value=_text(value), width=95,
+        self.field = _prompt(pn.widgets.TextInput)(**_titled(""), value=_text(value), width=95,
                                            css_classes=[f"gf-field-{name}"], margin=(22, 5, 5, 5))
         self.slider.param.watch(self._slid, "value")
         self.field.param.watch(self._typed, "value")
@@ -381,13 +388,13 @@ class Explorer:
         from bokeh.models import ColumnDataSource, Div
 
         s = self.state
-        self.model = pn.widgets.Select(name="model", options=list(model_choices()), value=s.model, width=200,
+        self.model = pn.widgets.Select(**_titled("model"), options=list(model_choices()), value=s.model, width=200,
                                        css_classes=["gf-model"])
-        self.units = pn.widgets.RadioButtonGroup(name="inputs", options=list(UNITS), value=s.units,
+        self.units = pn.widgets.RadioButtonGroup(**_titled("inputs"), options=list(UNITS), value=s.units,
                                                  css_classes=["gf-units"], width=200)
-        self.wall_law = pn.widgets.Select(name="wall law (kinetic closures)", options=list(WALL_LAWS),
+        self.wall_law = pn.widgets.Select(**_titled("wall law (kinetic closures)"), options=list(WALL_LAWS),
                                           value=s.wall_law, width=200, css_classes=["gf-wall-law"])
-        self.unequal = pn.widgets.Checkbox(name="the wall at Y = 1 differs", value=(
+        self.unequal = pn.widgets.Checkbox(**_titled("the wall at Y = 1 differs"), value=(
             s.wall_restitution_right is not None or s.slip_length_right is not None), css_classes=["gf-unequal"])
         self.controls = {name: NumberControl(name, getattr(s, name) if getattr(s, name) is not None else
                                              getattr(s, name.replace("_right", "")),
@@ -426,17 +433,17 @@ class Explorer:
         self.map_note = Note(css_classes=["gf-map-note"], width=330)
 
         # data and fit
-        self.data_path = pn.widgets.TextInput(name="data: a grainflow dem run folder or a profile file (path)",
+        self.data_path = pn.widgets.TextInput(**_titled("data: a grainflow dem run folder or a profile file (path)"),
                                               placeholder="runs/hot or profiles.csv", width=300,
                                               css_classes=["gf-data-path"])
         self.data_upload = pn.widgets.FileInput(accept=".csv,.nc", width=300, css_classes=["gf-data-upload"])
-        self.fit_names = pn.widgets.TextInput(name="constants to fit", value="q,r", width=150,
+        self.fit_names = pn.widgets.TextInput(**_titled("constants to fit"), value="q,r", width=150,
                                               css_classes=["gf-fit-names"])
-        self.fit_button = pn.widgets.Button(name="fit the model", width=140,
+        self.fit_button = pn.widgets.Button(**_titled("fit the model"), width=140,
                                             css_classes=["gf-fit"], margin=(22, 5, 5, 5))
-        self.adopt_button = pn.widgets.Button(name="show the fitted channel", width=200, disabled=True,
+        self.adopt_button = pn.widgets.Button(**_titled("show the fitted channel"), width=200, disabled=True,
                                               css_classes=["gf-adopt"])
-        self.clear_button = pn.widgets.Button(name="clear data", width=90, css_classes=["gf-clear"])
+        self.clear_button = pn.widgets.Button(**_titled("clear data"), width=90, css_classes=["gf-clear"])
         self.data_note = Note(css_classes=["gf-data-note"], width=300, mono=True)
         self.data_path.param.watch(lambda e: self._later(self._load, e.new), "value")
         self.data_upload.param.watch(lambda e: self._later(self._uploaded, e), "value")
