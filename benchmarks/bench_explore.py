@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import statistics
 import sys
@@ -136,6 +137,21 @@ def startup(driver, starts):
             "total_s": statistics.median(total_s), "max_total_s": max(total_s), "starts": starts}
 
 
+def machine_probe_ms(repeat=5) -> float:
+    """This machine's speed of the moment: the best of ``repeat`` times of a fixed pure-Python loop (ms).
+
+    The shared 2-core machine runs up to 2x slower at times, and the page with it; every run prints
+    this beside its numbers so that runs can be compared."""
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        s = 0
+        for i in range(1_000_000):
+            s += i
+        best = min(best, time.perf_counter() - t0)
+    return best * 1e3
+
+
 def pct(values, q):
     values = sorted(values)
     return values[min(len(values) - 1, int(round(q * (len(values) - 1))))]
@@ -157,7 +173,7 @@ def main(argv=None):
     from grainflow.explore.state import ExploreState
 
     driver = chromium()
-    res = {"cpu_count": os.cpu_count(), "load_average": os.getloadavg()[0]}
+    res = {"cpu_count": os.cpu_count(), "load_average": os.getloadavg()[0], "probe_ms": machine_probe_ms()}
     try:
         res["startup"] = startup(driver, starts)
         proc, url, _ = start_server()
@@ -190,7 +206,8 @@ def main(argv=None):
         print(json.dumps(res))
         return 0
     s = res["startup"]
-    print(f"grainflow explore benchmark ({res['cpu_count']} cores, load average {res['load_average']:.2f})")
+    print(f"grainflow explore benchmark ({res['cpu_count']} cores, load average {res['load_average']:.2f}, "
+          f"speed probe {res['probe_ms']:.0f} ms: a fixed Python loop, lower is faster)")
     print(f"startup to a usable page: {s['total_s']:.2f} s median of {s['starts']} (server {s['server_s']:.2f} s, "
           f"page {s['page_s']:.2f} s; slowest {s['max_total_s']:.2f} s)")
     print(f"{'model':12s} {'redraw median':>14s} {'p90':>8s} {'solve':>9s} {'warm':>9s} {'ratio':>7s} "

@@ -52,6 +52,16 @@ def warm_up_kinetic():
     solve_state(ExploreState(model="lun"))
 
 
+_kinetic_warm_up = threading.Lock()  # taken by the one warm-up of the process
+
+
+def _warm_up_kinetic_once():
+    """Start :func:`warm_up_kinetic` in the background the first time a page has loaded: started with the
+    server, its second of solving competed with the first page's building and drawing on two cores."""
+    if _kinetic_warm_up.acquire(blocking=False):
+        threading.Thread(target=warm_up_kinetic, daemon=True, name="grainflow-explore-warm-up").start()
+
+
 def make_server(port: int = 0, case=None, data=None):
     """The (not yet started) Bokeh server of the explorer on 127.0.0.1:``port`` (0: a free port); (server, url)."""
     import panel as pn
@@ -61,7 +71,9 @@ def make_server(port: int = 0, case=None, data=None):
     port = port or free_port()
     origins = [f"127.0.0.1:{port}", f"localhost:{port}"]
     def page():  # a plain function: Panel serves a function's result, not a partial's repr
-        return make_page(case, data)
+        built = make_page(case, data)
+        pn.state.onload(_warm_up_kinetic_once)
+        return built
 
     server = pn.serve({"/": page}, port=port, address="127.0.0.1",
                       websocket_origin=origins, show=False, start=False, title="grainflow explore", verbose=False)
@@ -81,9 +93,7 @@ def serve(port: int = 0, open_browser: bool = True, case=None, data=None, out=sy
         server, url = make_server(port, case=case, data=data)
     except OSError as exc:
         raise InputError("--port", "a free port on 127.0.0.1", port, exc.strerror or str(exc)) from None
-    server.start()
-    # a kinetic closure's first solve loads its kernels (about a second): done while the first page is drawn
-    threading.Thread(target=warm_up_kinetic, daemon=True, name="grainflow-explore-warm-up").start()
+    server.start()  # (a kinetic closure's first solve loads its kernels, about a second: once a page has loaded)
     print(f"grainflow explore: {url} (ready in {time.perf_counter() - t0:.1f} s; Ctrl-C stops it)", file=out,
           flush=True)
     if open_browser:
