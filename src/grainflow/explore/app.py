@@ -232,9 +232,7 @@ def _titled(text) -> dict:
 
 
 def _prompt(widget_class):
-    """A Panel widget class that handles a change of its value on the next tick of the event loop (Panel's
-    "priority" changes), others after :data:`CHANGE_WAIT_MS` instead of Panel's 50 ms; values that come
-    meanwhile are merged by Panel, and the page keeps only the newest (``Explorer._queue_change``)."""
+    """A Panel widget class that handles a change after :data:`CHANGE_WAIT_MS` instead of Panel's 50 ms."""
     return type(widget_class.__name__, (widget_class,), {"_debounce": CHANGE_WAIT_MS})
 
 
@@ -385,7 +383,7 @@ class Explorer:
     # ---- building the page --------------------------------------------------------------------------
     def _build(self):
         pn = self.pn
-        from bokeh.models import ColumnDataSource, Div
+        from bokeh.models import ColumnDataSource
 
         s = self.state
         self.model = pn.widgets.Select(**_titled("model"), options=list(model_choices()), value=s.model, width=200,
@@ -420,10 +418,10 @@ class Explorer:
         wrap = {"overflow-wrap": "anywhere", "word-break": "break-word"}
         self.error = pn.pane.Alert("", alert_type="danger", visible=False, css_classes=["gf-error"],
                                    sizing_mode="stretch_width", styles=wrap)
-        # a Bokeh Div, set directly: its text changes with every solve, and a Panel pane's update costs
-        # milliseconds (Panel's Markdown parse more); a fixed height, so that the page is not laid out anew
-        self.warnings = Div(text="", visible=False, css_classes=["gf-warnings"], sizing_mode="stretch_width",
-                            height=190, styles={**wrap, **WARNING_STYLE})
+        # a fixed height: its text changes with every solve, and a box that grew would lay the page out anew
+        # (HTML, not Markdown: its text changes with every solve, and Panel's Markdown parse costs milliseconds)
+        self.warnings = pn.pane.HTML("", visible=False, css_classes=["gf-warnings"], sizing_mode="stretch_width",
+                                     height=190, styles={**wrap, **WARNING_STYLE})
 
         # the regime map
         self.map_source = ColumnDataSource(data={"left": [], "right": [], "bottom": [], "top": [], "regime": [],
@@ -536,8 +534,7 @@ class Explorer:
         sidebar = pn.Column(self.model, self.units, self.group_dimensionless, self.group_si, self.group_walls,
                             self.group_constants, width=320, scroll=True, height=900, css_classes=["gf-sidebar"])
         profiles = pn.Row(*[pn.pane.Bokeh(f) for f in self.figures])
-        numbers = pn.Column(self.error, pn.pane.Bokeh(self.scalars_table()), pn.pane.Bokeh(self.warnings),
-                            width=310)
+        numbers = pn.Column(self.error, pn.pane.Bokeh(self.scalars_table()), self.warnings, width=310)
         data = pn.Column(pn.pane.Markdown("**data**", margin=(0, 5)), self.data_path, self.data_upload,
                          pn.Row(self.fit_names, self.fit_button), pn.Row(self.adopt_button, self.clear_button),
                          self.data_note, width=320)
@@ -748,8 +745,8 @@ class Explorer:
         if view.warnings:
             text = ("<p><strong>the model's assumptions:</strong></p><ul>"
                     + "".join(f"<li>{html.escape(w)}</li>" for w in view.warnings) + "</ul>")
-            if text != self.warnings.text:
-                self.warnings.text = text
+            if text != self.warnings.object:
+                self.warnings.object = text
             self.warnings.visible = True
         else:
             self.warnings.visible = False
