@@ -397,8 +397,7 @@ def explorer():
 
     ex = Explorer()
     yield ex
-    for worker in (ex.solver, ex.mapper, ex.fitter):
-        worker.shutdown()
+    ex.shutdown()
 
 
 def test_a_typed_value_is_solved_and_exported(explorer, tmp_path):

@@ -71,7 +71,7 @@ _SCALAR_NAMES = {"pressure": "wall pressure P0", "discharge": "discharge Q (mean
 
 
 def _assign(model, attr: str, value):
-    """Set a Bokeh model's property only if it changes (each set is a message to the browser)."""
+    """Set a Bokeh model's or Panel object's property only if it changes (each set is a message to the browser)."""
     if getattr(model, attr) != value:
         setattr(model, attr, value)
 
@@ -354,6 +354,11 @@ class Explorer:
         if data_path:
             self.data_path.value = str(data_path)
         self.request()
+
+    def shutdown(self):
+        """Stop the page's workers (solve, map, fit): nothing more starts or is drawn (the session has closed)."""
+        for worker in (self.solver, self.mapper, self.fitter):
+            worker.shutdown()
 
     def _solve(self, state):
         """The worker's solve: a kinetic closure starts from the last solution of the same closure and wall law
@@ -708,8 +713,7 @@ class Explorer:
             return  # a stale failure: the newest state is on its way
         self.outcome = outcome
         for button in self.downloads[1:]:  # the profiles and the figure need a solution
-            if button.disabled == outcome.ok:
-                button.disabled = not outcome.ok
+            _assign(button, "disabled", not outcome.ok)
         if not outcome.ok:
             self._show_message(outcome.message)
             self.warnings.visible = False
@@ -745,8 +749,7 @@ class Explorer:
         if view.warnings:
             text = ("<p><strong>the model's assumptions:</strong></p><ul>"
                     + "".join(f"<li>{html.escape(w)}</li>" for w in view.warnings) + "</ul>")
-            if text != self.warnings.object:
-                self.warnings.object = text
+            _assign(self.warnings, "object", text)
             self.warnings.visible = True
         else:
             self.warnings.visible = False
@@ -992,8 +995,7 @@ def make_page(case_path=None, data_path=None):
     state, message = start_state(args, case_path)
     explorer = Explorer(state, data_path=data_path, message=message)
     page = explorer.layout()
-    pn.state.on_session_destroyed(lambda ctx: [w.shutdown() for w in (explorer.solver, explorer.mapper,
-                                                                       explorer.fitter)])
+    pn.state.on_session_destroyed(lambda ctx: explorer.shutdown())
     page.explorer = explorer  # for tests in the same process
     if pn.state.curdoc is not None:
         pn.state.curdoc.js_on_event("document_ready", CustomJS(code=SAME_STYLE_NO_WRITE))
